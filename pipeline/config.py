@@ -43,6 +43,8 @@ class Schedule:
     forecast_leads_h: tuple[int, ...] = (66, 54, 42, 30, 18, 6)
     season_months: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12)
     """History days are kept only in these months (the campaign season)."""
+    decision_lead_h: float = 3.0
+    """The launch decision is due this long before launch (time for inflation). [h]"""
 
 
 @dataclass(frozen=True)
@@ -160,6 +162,9 @@ class Stats:
     """Confidence parameter of the Hoeffding accuracy eps = sqrt(ln(2/delta)/(2n))."""
     min_count: int = 5
     """Fewer conditioning cases than this: an index is reported as undefined."""
+    centre: Literal["prediction", "bias_corrected"] = "bias_corrected"
+    """Centre of P_good, f_opt and every dispersion ellipse: the raw prediction, or the
+    prediction shifted by the fitted mean error (DESIGN 4.2)."""
 
 
 @dataclass(frozen=True)
@@ -169,6 +174,31 @@ class Decision:
     p0: float = 0.5
     stop_probability: float = 1e-6
     """P_opt below this counts as zero ("stop")."""
+
+
+@dataclass(frozen=True)
+class Fetch:
+    """Public archives that `fetch` reads (DESIGN 4.5); URLs may name a mirror or a test server."""
+
+    analysis: Literal["cds", "arco", "none"] = "cds"
+    forecast: Literal["gfs", "ecmwf-open", "none"] = "gfs"
+    soundings: Literal["igra2", "wyoming", "none"] = "none"
+    station: str = ""
+    """Radiosonde station for soundings (IGRA2 id such as "ITM00016560", or WMO number)."""
+    half_width_deg: float = 4.0
+    """Region fetched: site +- this in latitude and longitude, cropped on arrival. [deg]"""
+    gfs_resolution_deg: float = 0.25
+    """GFS grid: 0.25 or 0.5 degrees."""
+    gfs_url: str = "https://noaa-gfs-bdp-pds.s3.amazonaws.com"
+    ecmwf_url: str = "https://data.ecmwf.int/forecasts"
+    arco_url: str = "gs://gcp-public-data-arco-era5/ar/full_37-1h-0p25deg-chunk-1.zarr-v3"
+    cds_url: str = "https://cds.climate.copernicus.eu/api"
+    igra2_url: str = "https://www.ncei.noaa.gov/data/integrated-global-radiosonde-archive/access"
+    wyoming_url: str = "https://weather.uwyo.edu/cgi-bin/sounding"
+    dissemination_delay_h: float = 6.0
+    """A forecast run is usable this many hours after its init time. [h]"""
+    sounding_tolerance_h: float = 3.0
+    """A sounding counts for a launch day if released within this of the launch hour. [h]"""
 
 
 @dataclass(frozen=True)
@@ -196,6 +226,7 @@ class Config:
     output: Output = field(default_factory=Output)
     compute: Compute = field(default_factory=Compute)
     synthetic: Synthetic = field(default_factory=Synthetic)
+    fetch: Fetch = field(default_factory=Fetch)
     path: Path = Path("config.toml")
     """The file it was read from (not a TOML key)."""
     sha256: str = ""
@@ -489,6 +520,32 @@ def validate(cfg: Config) -> Config:
     require(0 <= d.p0 <= 1, w, "decision.p0", "a probability in [0, 1]", d.p0)
     require(
         0 <= d.stop_probability < 1, w, "decision.stop_probability", "in [0, 1)", d.stop_probability
+    )
+    require(
+        sc.decision_lead_h >= 0, w, "schedule.decision_lead_h", ">= 0 hours", sc.decision_lead_h
+    )
+    fe = cfg.fetch
+    require(fe.half_width_deg > 0, w, "fetch.half_width_deg", "> 0", fe.half_width_deg)
+    require(
+        fe.gfs_resolution_deg in (0.25, 0.5),
+        w,
+        "fetch.gfs_resolution_deg",
+        "0.25 or 0.5",
+        fe.gfs_resolution_deg,
+    )
+    require(
+        fe.dissemination_delay_h >= 0,
+        w,
+        "fetch.dissemination_delay_h",
+        ">= 0 hours",
+        fe.dissemination_delay_h,
+    )
+    require(
+        fe.sounding_tolerance_h > 0,
+        w,
+        "fetch.sounding_tolerance_h",
+        "> 0 hours",
+        fe.sounding_tolerance_h,
     )
     c = cfg.compute
     require(
