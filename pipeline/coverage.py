@@ -49,46 +49,58 @@ def brackets(axis_s: np.ndarray, lo_s: np.ndarray, hi_s: np.ndarray, max_gap_s=N
     return ok
 
 
+def analysis_availability(launch_s, top_s, ana) -> np.ndarray:
+    """Per day "" or why the analyses do not cover launch .. launch + top_s ("actual")."""
+    a_times = to_seconds(ana["time"].values)
+    native_s = float(np.median(np.diff(a_times))) if a_times.size > 1 else np.inf
+    ok = brackets(a_times, launch_s, launch_s + top_s, 1.5 * native_s)
+    return np.array(
+        [
+            "" if ok[i] else f"analyses {iso(t)} .. {iso(t + top_s)} (actual) incomplete"
+            for i, t in enumerate(launch_s)
+        ],
+        dtype=object,
+    )
+
+
+def forecast_availability(launch_s, top_s, fc, leads_h) -> tuple[np.ndarray, dict]:
+    """Per (day, lead) "" or why run "fc-LL" cannot fly the ascent, and the inits per lead.
+
+    Returns (reason (n, L) object array, {lead: init times (n,) [s]}); the init of a missing
+    run is the one the rule names (on the data's init hours), so it can still be reported.
+    """
+    init_all = to_seconds(fc["init"].values)
+    steps_s = fc["step"].values.astype("timedelta64[ns]").astype(np.int64) / 1e9
+    reason = np.full((launch_s.size, len(leads_h)), "", dtype=object)
+    inits = {}
+    for j, lead in enumerate(leads_h):
+        init_s = forecast_inits_s(init_all, launch_s - lead * 3600.0)
+        inits[lead] = init_s
+        no_steps = ~brackets(steps_s, launch_s - init_s, launch_s + top_s - init_s)
+        for i in range(launch_s.size):
+            if not np.isin(init_s[i], init_all):
+                reason[i, j] = f"forecast init {iso(init_s[i])} (fc-{lead:02d}) missing"
+            elif no_steps[i]:
+                reason[i, j] = (
+                    f"forecast {iso(init_s[i])} (fc-{lead:02d}) has no "
+                    f"steps to {(launch_s[i] + top_s - init_s[i]) / 3600:g} h"
+                )
+    return reason, inits
+
+
 def data_availability(launch_s, top_s, ana, fc, leads_h, *, sounding_lead_h=None):
     """Per day the first missing piece of data (or ""), and the forecast inits per lead [s].
 
     launch_s (n,) and the flight duration top_s [s]; ana, fc: canonical datasets; with
     ``sounding_lead_h`` the analysis at launch - sounding_lead_h must exist too.
     """
-    n = launch_s.size
-    reason = np.full(n, "", dtype=object)
-
-    def note(bad, text_of):
-        for i in np.flatnonzero(bad & (reason == "")):
-            reason[i] = text_of(i)
-
-    a_times = to_seconds(ana["time"].values)
+    reason = np.full(launch_s.size, "", dtype=object)
     if sounding_lead_h is not None:
         sounding_s = launch_s - sounding_lead_h * 3600.0
-        note(
-            ~np.isin(sounding_s, a_times),
-            lambda i: f"analysis {iso(sounding_s[i])} (sounding) missing",
-        )
-    native_s = float(np.median(np.diff(a_times))) if a_times.size > 1 else np.inf
-    note(
-        ~brackets(a_times, launch_s, launch_s + top_s, 1.5 * native_s),
-        lambda i: f"analyses {iso(launch_s[i])} .. {iso(launch_s[i] + top_s)} (actual) incomplete",
-    )
-    init_all = to_seconds(fc["init"].values)
-    steps_s = fc["step"].values.astype("timedelta64[ns]").astype(np.int64) / 1e9
-    inits = {}
-    for lead in leads_h:
-        init_s = forecast_inits_s(init_all, launch_s - lead * 3600.0)
-        inits[lead] = init_s
-        note(
-            ~np.isin(init_s, init_all),
-            lambda i, s=init_s, lead=lead: f"forecast init {iso(s[i])} (fc-{lead:02d}) missing",
-        )
-        note(
-            ~brackets(steps_s, launch_s - init_s, launch_s + top_s - init_s),
-            lambda i, s=init_s, lead=lead: (
-                f"forecast {iso(s[i])} (fc-{lead:02d}) has no "
-                f"steps to {(launch_s[i] + top_s - s[i]) / 3600:g} h"
-            ),
-        )
+        absent = ~np.isin(sounding_s, to_seconds(ana["time"].values))
+        for i in np.flatnonzero(absent):
+            reason[i] = f"analysis {iso(sounding_s[i])} (sounding) missing"
+    fc_reason, inits = forecast_availability(launch_s, top_s, fc, leads_h)
+    for why in (analysis_availability(launch_s, top_s, ana), *fc_reason.T):
+        reason = np.where(reason == "", why, reason)
     return reason, inits

@@ -33,4 +33,45 @@ DECISION_COLUMNS = (
 )
 """decisions.csv: one row per (campaign day, lead_h), these columns first (more may follow)."""
 
-HISTORY_COLUMNS = ("day", "lead_h", "f_opt", "p_opt", "threshold", "decision", "actual_success")
+DECISION_EXTRA_COLUMNS = (
+    "reason",
+    "usable",
+    "run_init",
+    "issued_at",
+    "dm_lower_eq24_kg",
+    "f_bar_min_at_limit",
+    "f_bar_max_at_limit",
+    "altitude_best_m",
+    "outcome_reason",
+)
+"""decisions.csv columns after DECISION_COLUMNS (DESIGN 4.4, decisions issue):
+
+reason: why a decision is ``no-data`` (which source, altitude, file or run), else empty;
+usable: the run was usable (issued_at) before the decision was due (launch - decision_lead_h);
+run_init, issued_at: the update's run init time and init + dissemination_delay_h (ISO UTC);
+dm_lower_eq24_kg: Eq. 24 as printed (divided by M_gr alone); f_bar_*_at_limit: P_hat is
+still >= p0 at the structural free-lift limit (the true bound lies beyond it);
+outcome_reason: why actual_success is ``unknown`` or ``pending``, else empty."""
+
+OUTCOME_COLUMNS = ("actual_success", "outcome_reason")
+"""The columns a later run may fill in; every other column of an issued decision is a record."""
+
+CONFIRM, BOARD, STOP, NO_DATA = "confirm", "board", "stop", "no-data"
+DECISIONS = (STOP, BOARD, CONFIRM, NO_DATA)
+"""Values of decisions.csv ``decision`` (Sec. IV, and no-data where P_opt is unknown)."""
+SUCCESS, FAILURE, UNKNOWN, PENDING = "success", "failure", "unknown", "pending"
+OUTCOMES = (SUCCESS, FAILURE, UNKNOWN, PENDING)
+"""Values of ``actual_success``: unknown where the actual trajectory left the data before h2
+without having been in the zone, or the analyses are incomplete; pending where the analyses
+do not reach the flight yet (a day in the future of the data)."""
+
+HISTORY_COLUMNS = (
+    "day",
+    "lead_h",
+    "f_opt",
+    "p_opt",
+    "threshold",
+    "decision",
+    "actual_success",
+    "reason",
+)

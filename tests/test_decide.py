@@ -49,6 +49,55 @@ def test_post_flight_table_uses_last_update_per_day():
     assert fc30.loc["board", "n_days"] == 1 and fc30.loc["stop", "n_matched"] == 1
 
 
+def test_missing_data_is_no_data_not_stop():
+    """Issue 14 item 1: a NaN P_opt is "no-data" (it was "board", and P_hat floored it to a
+    "stop"); Table 3 counts the class apart and the Brier score leaves it out."""
+    got = launch_decision([np.nan, 0.0, 0.9], [0.8, 0.8, 0.8], 1e-6)
+    assert list(got) == ["no-data", "stop", "confirm"]
+    t = outcome_counts(["no-data", "stop", "stop"], [0.0, 0.0, 1.0]).set_index("decision")
+    assert t.loc["no-data", "n_days"] == 1 and t.loc["stop", "n_days"] == 2
+    assert t.loc["stop", "n_matched"] == 1 and pd.isna(t.loc["no-data", "n_matched"])
+
+
+def test_unknown_and_pending_outcomes_leave_the_counts():
+    """Issue 14 item 2: unknown and pending are counted beside success/failure, never as a
+    match or a miss; csv text parses to 1/0/NaN."""
+    from pipeline.io.products import outcome_value
+
+    o = outcome_value(pd.Series(["success", "failure", "unknown", "pending", "True"]))
+    np.testing.assert_array_equal(o, [1.0, 0.0, np.nan, np.nan, 1.0])
+    pending = np.array([False, False, False, True])
+    t = outcome_counts(["stop"] * 4, o[:4], pending).set_index("decision")
+    assert t.loc["stop", ["n_success", "n_failure", "n_unknown", "n_pending"]].tolist() == [
+        1,
+        1,
+        1,
+        1,
+    ]
+    assert t.loc["stop", "match_rate"] == pytest.approx(0.5)
+
+
+def test_table3_is_the_last_update_usable_in_time():
+    """Issue 14 item 5: the -6 h run is issued after the decision is due (usable False), so
+    Table 3 reads the -18 h update, as the paper's Table 2; the per-update rows keep all."""
+    df = pd.DataFrame(
+        {
+            "day": np.repeat(pd.to_datetime(["2007-01-15 06:00", "2007-01-16 06:00"]), 3),
+            "lead_h": [30, 18, 6] * 2,
+            "usable": [True, True, False] * 2,
+            "decision": ["board", "confirm", "stop", "stop", "stop", "confirm"],
+            "outcome": [1.0, 1.0, 1.0, 0.0, 0.0, 0.0],
+        }
+    )
+    t = post_flight_table(df)
+    last = t[t["update"] == "last"].set_index("decision")
+    assert last["lead_h"].iloc[0] == 18
+    assert last.loc["confirm", "n_days"] == 1 and last.loc["confirm", "n_matched"] == 1
+    assert last.loc["stop", "n_days"] == 1 and last.loc["stop", "n_matched"] == 1
+    fc06 = t[t["update"] == "fc-06"].set_index("decision")
+    assert fc06.loc["stop", "n_days"] == 1 and fc06.loc["confirm", "n_days"] == 1
+
+
 def test_brier_and_reliability_by_hand():
     p = np.array([0.9, 0.8, 0.1, 0.3, np.nan])
     o = np.array([1, 0, 0, 1, 1])

@@ -118,6 +118,22 @@ def test_tables_match_hand_counts(cfg, capsys):
     assert "71.4%" in text and "-18 h" in text
 
 
+def test_trajectories_that_left_the_data_are_unknown_not_failures(cfg):
+    """Issue 14 item 2: an actual trajectory that left the data at 15 km (day 5, a failure
+    track) is unknown and leaves every 2x2 table; a prediction that left the data above
+    20.5 km after having been in the zone (fc-18, day 1) is still a success."""
+    lat, lon, t_h = table_world(cfg, missing_fc06_day=0)
+    alt = altitude_grid(cfg.stats)
+    lat[5, 3, alt >= 15000.0] = lon[5, 3, alt >= 15000.0] = np.nan
+    lat[1, 1, alt >= 20500.0] = lon[1, 1, alt >= 20500.0] = np.nan
+    write_trajectories(cfg, lat, lon, t_h, attrs={"synthetic": 1})
+    written = indices.run(cfg, Reporter(-1))
+    table = pd.read_csv(written[0]).set_index("source")
+    counts = table[["n", "tp", "fp", "fn", "tn"]].to_numpy().tolist()
+    assert counts == [[11, 0, 0, 6, 5], [11, 5, 2, 1, 3], [10, 5, 1, 0, 4]]
+    assert table["n_unknown"].tolist() == [1, 1, 2]
+
+
 def test_undefined_threshold_when_a_lead_never_predicts_success(cfg):
     lat, lon, t_h = table_world(cfg)
     hist = np.isin(all_days(cfg), history_days(cfg))

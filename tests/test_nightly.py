@@ -398,4 +398,62 @@ def test_nightly_summary_lists_every_lead(tmp_path, capsys):
     assert [line.split()[0] for line in lines] == [f"fc-{x:02d}" for x in LEADS_H]
     assert [line.split()[1] for line in lines] == ["confirm", "confirm", "confirm"]
     assert "1000.0" in lines[0] and "1020.0" in lines[2]
-    assert all(line.split()[-2:] == ["30.0", "40.0"] for line in lines)
+    assert all(line.split()[6:8] == ["30.0", "40.0"] for line in lines)
+    # the issue time and whether it was in time (fc-06 late), then the outcome
+    assert lines[1].split()[-2:] == ["2007-01-14T18:00:00Z", "success"]
+    assert lines[2].split()[-3:] == ["2007-01-14T18:00:00Z", "(late)", "success"]
+
+
+# ------------------------------------------------------------------------------ operational
+
+
+def _tiny_copy(root: Path, stop_probability: float = 1e-6) -> Path:
+    """configs/tiny.toml on a copy of its data under ``root`` (read as real files: no synth)."""
+    data = root / "data"
+    data.mkdir(exist_ok=True)
+    for p in (ROOT / "data_samples" / "tiny").glob("*.nc"):
+        if not (data / p.name).exists():
+            (data / p.name).write_bytes(p.read_bytes())
+    text = TINY.read_text().replace("../data_samples/tiny/", f"{data}/")
+    text = text.replace("synthetic = true", "synthetic = false")
+    text = text.replace('dir = "../out/tiny"', f'dir = "{root / "out"}"')
+    text = text.replace("p0 = 0.5", f"p0 = 0.5\nstop_probability = {stop_probability}")
+    path = root / f"tiny_{stop_probability:g}.toml"
+    path.write_text(text)
+    return path
+
+
+def _day_rows(out: Path, day: dt.date) -> list[dict]:
+    """D's decisions.csv rows as text, column by column."""
+    df = pd.read_csv(out / "decisions.csv", dtype=str, keep_default_na=False)
+    return df[df["day"].str.startswith(day.isoformat())].to_dict("records")
+
+
+@pytest.mark.slow
+def test_a_future_day_is_pending_then_filled_and_the_decision_kept(tmp_path):
+    """Issue 12 item 4 / issue 14: nightly for a day with forecasts but no analyses yet
+    decides from forecasts and statistics alone (outcome "pending"); the next nightly, with
+    the analyses arrived and a config whose stop_probability would turn every update into
+    "stop", fills in the outcome and leaves every issued column byte for byte."""
+    from pipeline.stages import nightly
+
+    day = dt.date(2005, 2, 5)
+    cfg = load_config(_tiny_copy(tmp_path))
+    arrived = tmp_path / "analysis_200502.nc"
+    (tmp_path / "data" / "analysis_200502.nc").rename(arrived)  # February not analysed yet
+    nightly.run(cfg, Reporter(-1), day=day)
+    first = _day_rows(cfg.out_dir, day)
+    assert [r["actual_success"] for r in first] == ["pending"] * 6
+    assert all(r["decision"] in ("confirm", "board", "stop") and r["p_opt"] for r in first)
+    assert [r["usable"] for r in first] == ["True"] * 5 + ["False"]
+    arrived.rename(tmp_path / "data" / "analysis_200502.nc")
+    strict = load_config(_tiny_copy(tmp_path, stop_probability=0.9999999))
+    nightly.run(strict, Reporter(-1), day=day)
+    second = _day_rows(cfg.out_dir, day)
+    assert {r["actual_success"] for r in second} <= {"success", "failure"}
+    assert all(r["outcome_reason"] == "" for r in second)
+    keep = [c for c in first[0] if c not in ("actual_success", "outcome_reason")]
+    assert [[r[c] for c in keep] for r in second] == [[r[c] for c in keep] for r in first]
+    # a day decided for the first time under that config is all "stop": the freeze is real
+    nightly.run(strict, Reporter(-1), day=dt.date(2005, 2, 4))
+    assert {r["decision"] for r in _day_rows(cfg.out_dir, dt.date(2005, 2, 4))} == {"stop"}

@@ -219,28 +219,41 @@ def _block(days, files, plan):
     return optimize_block(days, plan=plan, analysis_paths=files[1], forecast_paths=files[2])
 
 
+TEXT = ("reason", "outcome", "outcome_reason")
+
+
 def test_a_block_of_days_equals_the_days_one_by_one(world_files):
+    """Missing data make no-data rows and unknown/pending outcomes, never a skipped day or a
+    stop; each day's numbers do not depend on the block it is computed in."""
     days = world_files[0]
     plan = dataclasses.replace(world_plan(steps=61), leads_h=LEADS_H)
-    block = _block(days[:4], world_files, plan)
-    np.testing.assert_array_equal(block.days, days[:2])
-    assert "NaN in forecast 2005-01-11T12:00" in block.skipped["2005-01-12"]
-    assert block.skipped["2005-01-13"] == "forecast init 2005-01-13T00:00:00 (fc-06) missing"
-    # the last day's window is not covered (coverage.data_availability): only it is skipped
-    redone = _block(days[[0, 1, 4]], world_files, plan)
-    np.testing.assert_array_equal(redone.days, days[:2])
-    assert set(redone.skipped) == {"2005-01-14"} and "analyses" in redone.skipped["2005-01-14"]
-    for i in range(2):
+    block = _block(days, world_files, plan)
+    np.testing.assert_array_equal(block.days, days)
+    assert block.skipped == {}
+    reason, p_opt = block.arrays["reason"], block.arrays["p_opt"]
+    assert reason[2, 0].startswith("NaN in forecast 2005-01-11T12:00") and np.isnan(p_opt[2, 0])
+    assert reason[3, 1] == "forecast init 2005-01-13T00:00:00 (fc-06) missing"
+    assert np.isnan(p_opt[3, 1]) and np.isnan(block.arrays["lon_pred"][3, 1]).all()
+    no_data = np.zeros(p_opt.shape, bool)
+    no_data[2, 0] = no_data[3, 1] = True
+    assert np.isfinite(p_opt[~no_data]).all() and (reason[~no_data] == "").all()
+    # the last day's analyses end at 07 UTC, before its flight: pending, not a failure
+    assert list(block.arrays["outcome"][4]) == ["pending", "pending"]
+    assert "after the last analysis" in block.arrays["outcome_reason"][4, 0]
+    assert set(block.arrays["outcome"][:4].ravel()) <= {"success", "failure"}
+    for i in range(5):
         one = _block(days[i : i + 1], world_files, plan)
         for k, a in one.arrays.items():
-            for other in (block, redone):
-                np.testing.assert_allclose(other.arrays[k][i], a[0], rtol=0, atol=1e-12, err_msg=k)
+            if k in TEXT:
+                assert list(block.arrays[k][i]) == list(a[0]), k
+            else:
+                np.testing.assert_allclose(block.arrays[k][i], a[0], rtol=0, atol=1e-12, err_msg=k)
     # days and leads really differ (a mix-up of runs would show) and every trajectory flew
     f_opt = block.arrays["f_opt"]
-    assert np.ptp(f_opt[:, 0]) > 1e-3 and np.ptp(f_opt[0]) > 1e-3
-    assert np.all(np.isfinite(block.arrays["lon_pred"])) and np.all(
-        np.isfinite(block.arrays["lon_actual"])
-    )
+    assert np.ptp(f_opt[:2, 0]) > 1e-3 and np.ptp(f_opt[0]) > 1e-3
+    assert np.all(np.isfinite(block.arrays["lon_pred"][~no_data]))
+    assert np.all(np.isfinite(block.arrays["lon_actual"][:4]))
+    assert np.isnan(block.arrays["lon_actual"][4]).all()
 
 
 def test_one_altitude_wind_path_equals_the_per_point_path(world_files):
@@ -268,3 +281,29 @@ def test_one_altitude_wind_path_equals_the_per_point_path(world_files):
             np.testing.assert_allclose(a[inside], b[inside], rtol=0, atol=1e-12)
     # points outside the region, then above the top in some columns, then in all
     assert 0.8 * n < n_inside[2] < n and n_inside[4] < n_inside[3] and n_inside[5] == 0
+
+
+def test_decision_rows_say_why_when_and_whether_usable(world_files, tmp_path):
+    """decisions.csv: the DESIGN 4.4 columns, then reason, usable, run_init, issued_at ...;
+    with dissemination 6 h and the decision due 3 h before a 06 UTC launch, the -18 h run
+    (12 UTC, issued 18 UTC the day before) is usable and the -6 h run (00 UTC, issued
+    06 UTC) is not; missing data give "no-data" with the reason, not "stop"."""
+    from pipeline.config import load_config
+    from pipeline.outputs import DECISION_COLUMNS, DECISION_EXTRA_COLUMNS
+    from pipeline.stages.optimize import decision_rows
+    from tests.conftest import write_config
+
+    days = world_files[0]
+    plan = dataclasses.replace(world_plan(steps=61), leads_h=LEADS_H)
+    block = _block(days, world_files, plan)
+    cfg = load_config(write_config(tmp_path / "c.toml", schedule={"forecast_leads_h": [18, 6]}))
+    rows = decision_rows(cfg, block, np.array([0.9, 0.95]), LEADS_H)
+    assert tuple(rows.columns) == DECISION_COLUMNS + DECISION_EXTRA_COLUMNS
+    assert rows["usable"].tolist() == [True, False] * 5
+    assert rows["run_init"].iloc[:2].tolist() == ["2005-01-09T12:00:00Z", "2005-01-10T00:00:00Z"]
+    assert rows["issued_at"].iloc[:2].tolist() == ["2005-01-09T18:00:00Z", "2005-01-10T06:00:00Z"]
+    no_data = rows["decision"] == "no-data"
+    assert no_data.tolist() == [False] * 4 + [True] + [False] * 2 + [True] + [False] * 2
+    assert rows.loc[no_data, "p_opt"].isna().all() and rows.loc[no_data, "reason"].str.len().all()
+    assert rows.loc[~no_data, "decision"].isin(["confirm", "board", "stop"]).all()
+    assert rows["actual_success"].tolist()[-2:] == ["pending", "pending"]

@@ -89,15 +89,38 @@ def test_leading_dims_and_missing_altitudes():
     alt = np.array([19000.0, 20000.0, 21000.0])
     lat = np.full((2, 3, 3), 40.0)
     lon = np.linspace(10.0, 12.5, 9).reshape(1, 3, 3).repeat(2, axis=0)
-    lon[1, 0, :] = np.nan  # never reached the band
+    lon[1, 0, :] = np.nan  # left the data before the band
     lat[1, 0, :] = np.nan
     std = np.array([3.0, 4.0, 5.0])
     got = p_hat(lat, lon, 5000.0, 0.0, std, 0.0, std, ONE, alt, 19000.0, 21000.0)
     assert got.shape == (2, 3)
-    assert got[1, 0] == 0.0
+    assert np.isnan(got[1, 0])  # missing data: unknown, not 0 (a "stop")
     np.testing.assert_allclose(got[0, 1:], got[1, 1:])
     one = p_hat(lat[0, 2], lon[0, 2], 5000.0, 0.0, std, 0.0, std, ONE, alt, 19000.0, 21000.0)
     assert got[0, 2] == pytest.approx(one)
+
+
+def test_missing_data_in_the_band_is_unknown_but_a_ceiling_is_zero():
+    """Issue 14 item 1: P_hat is NaN when the trajectory left the data or the statistics are
+    NaN at any altitude of [h1, h2]; an altitude above the balloon's ceiling (t_h NaN) is
+    out of reach (P_good 0), not missing."""
+    alt = np.array([19000.0, 20000.0, 21000.0])
+    lat, lon = np.full(3, 40.0), np.array([10.8, 11.0, 11.3])
+    t_h, std = np.array([4000.0, 4500.0, 5000.0]), np.array([3.0, 4.0, 5.0])
+    band = (ONE, alt, 19000.0, 21000.0)
+    full = p_hat(lat, lon, t_h, 0.0, std, 0.0, std, *band)
+    assert 0 < full < 1
+    left = lon.copy()
+    left[2] = np.nan  # the data end above 20 km: P_good(21 km) is not known
+    assert np.isnan(p_hat(lat, left, t_h, 0.0, std, 0.0, std, *band))
+    holes = std.copy()
+    holes[1] = np.nan  # the statistics are NaN at 20 km
+    assert np.isnan(p_hat(lat, lon, t_h, 0.0, holes, 0.0, std, *band))
+    ceiling = t_h.copy()
+    ceiling[2] = np.nan  # the balloon floats below 21 km: there it is not in the zone
+    got, h = p_hat(lat, left, ceiling, 0.0, std, 0.0, std, *band, return_altitude=True)
+    want = p_hat(lat[:2], lon[:2], t_h[:2], 0.0, std[:2], 0.0, std[:2], ONE, alt[:2], 19e3, 20e3)
+    assert got == pytest.approx(want) and h in alt[:2]
 
 
 def test_p_hat_monte_carlo_close_to_analytic():

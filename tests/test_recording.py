@@ -109,7 +109,11 @@ def write_outputs(root: Path, synthetic: bool = True) -> Path:
                     "dm_lower_kg": 40.0,
                     "threshold": 0.6,
                     "decision": "confirm" if p >= 0.6 else "board",
-                    "actual_success": i != 1,
+                    "actual_success": "failure" if i == 1 else "success",
+                    "reason": "",
+                    "usable": lead > 6,
+                    "run_init": f"{d - dt.timedelta(days=lead // 24 + 1)}T12:00:00Z",
+                    "issued_at": f"{d - dt.timedelta(days=lead // 24 + 1)}T18:00:00Z",
                 }
             )
     pd.DataFrame(rows).to_csv(out / "decisions.csv", index=False)

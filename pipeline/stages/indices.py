@@ -3,8 +3,10 @@
 Morani et al. (2009) Sec. II.A (Table 1) and Sec. IV (Table 2, Eqs. 25-30). Reads
 OUT/trajectories.nc, tags each trajectory of each history day as a success if it is inside a
 release-zone rectangle at some altitude in [h1, h2] (crossings between grid altitudes
-included), compares every source with "actual", and writes OUT/indices.csv and
-OUT/thresholds.csv (DESIGN 4.4).
+included), a failure if it reached h2 (or its ceiling) inside the data without that, and
+unknown otherwise (it left the data first); compares every source with "actual" on the days
+where both outcomes are known (the others are counted as ``n_unknown``), and writes
+OUT/indices.csv and OUT/thresholds.csv (DESIGN 4.4).
 """
 
 from __future__ import annotations
@@ -34,30 +36,37 @@ from pipeline.stats.indices import (
     forecast_lead_h,
     reliability_indices,
 )
-from pipeline.stats.zones import reached, zone_success
+from pipeline.stats.zones import zone_outcome
 
 PAPER_FORECAST_LEAD_H = 18
 """Table 1's "forecast data" are the forecasts available 18 h before launch."""
 
 
-def tag_success(cfg, db: TrajectoryDB, days: np.ndarray):
-    """(success, exists) bool arrays (source, day) of the selected days (Eq. 25)."""
+def tag_outcomes(cfg, db: TrajectoryDB, days: np.ndarray) -> np.ndarray:
+    """Outcomes (source, day) of the selected days: 1.0 success, 0.0 failure, NaN unknown
+    (:func:`pipeline.stats.zones.zone_outcome`: the trajectory left the data before h2
+    without having been in the zone, or does not exist)."""
     t = cfg.target
-    lat, lon = db.lat_deg[days], db.lon_deg[days]
-    success = zone_success(lat, lon, db.altitude_m, t.altitude_min_m, t.altitude_max_m, t.zones)
-    return success.T, reached(lat).T
+    lat, lon, t_h = db.lat_deg[days], db.lon_deg[days], db.t_h_s[days]
+    args = (db.altitude_m, t.altitude_min_m, t.altitude_max_m, t.zones)
+    return zone_outcome(lat, lon, t_h, *args).T
 
 
 def compute_indices(cfg, db: TrajectoryDB, days: np.ndarray):
-    """(predicted source names, ReliabilityIndices) over the selected days."""
-    success, exists = tag_success(cfg, db, days)
+    """(predicted source names, ReliabilityIndices, unknown (source,)) over the selected days;
+    a day whose predicted or actual outcome is unknown leaves the 2x2 counts (``unknown``)."""
+    outcome = tag_outcomes(cfg, db, days)
     act = db.index(ACTUAL)
     pred = [db.index(s) for s in db.predicted]
-    valid = exists[pred] & exists[act][None, :]
+    valid = np.isfinite(outcome[pred]) & np.isfinite(outcome[act])[None, :]
     res = reliability_indices(
-        success[pred], success[act], valid, delta=cfg.stats.delta, min_count=cfg.stats.min_count
+        outcome[pred] == 1.0,
+        outcome[act] == 1.0,
+        valid,
+        delta=cfg.stats.delta,
+        min_count=cfg.stats.min_count,
     )
-    return db.predicted, res
+    return db.predicted, res, (~valid).sum(axis=1)
 
 
 def _num(x: float):
@@ -68,8 +77,9 @@ def _status(reason: str) -> str:
     return reason or "ok"
 
 
-def indices_table(sources, res: ReliabilityIndices, synthetic: bool) -> pd.DataFrame:
-    """indices.csv: source, n, tp, fp, fn, tn, I1, I2, accuracy (+ conditional accuracies)."""
+def indices_table(sources, res: ReliabilityIndices, unknown, synthetic: bool) -> pd.DataFrame:
+    """indices.csv: source, n, tp, fp, fn, tn, I1, I2, accuracy (+ conditional accuracies,
+    and n_unknown: days left out of the counts because an outcome is unknown)."""
     rows = []
     for j, s in enumerate(sources):
         rows.append(
@@ -89,6 +99,7 @@ def indices_table(sources, res: ReliabilityIndices, synthetic: bool) -> pd.DataF
                 "n_I2": int(res.tp[j] + res.fn[j]),
                 "accuracy_I2": _num(res.accuracy_i2[j]),
                 "I2_status": _status(res.i2_reason[j]),
+                "n_unknown": int(unknown[j]),
                 "synthetic": int(synthetic),
             }
         )
@@ -129,7 +140,9 @@ def forecast_source_for_table1(sources) -> str | None:
     return min(leads)[1] if leads else None
 
 
-def summary_text(cfg, sources, res: ReliabilityIndices, n_days: int, synthetic: bool) -> str:
+def summary_text(
+    cfg, sources, res: ReliabilityIndices, unknown, n_days: int, synthetic: bool
+) -> str:
     """The paper's Table 1 (sounding vs forecast) and Table 2 (thresholds per lead)."""
     c = cfg.stats
     lines = [
@@ -138,7 +151,8 @@ def summary_text(cfg, sources, res: ReliabilityIndices, n_days: int, synthetic: 
         f"the index is conditioned on; undefined below min_count = {c.min_count}",
         "",
         "Table 1  Prediction reliability of sounding and forecast data",
-        f"{'':<24}{'I1 (reliability)':<30}{'I2 (missed launch)':<30}{'tp fp fn tn':>16}",
+        f"{'':<24}{'I1 (reliability)':<30}{'I2 (missed launch)':<30}{'tp fp fn tn':>16}"
+        f"{'unknown':>9}",
     ]
     fc = forecast_source_for_table1(sources)
     picks = [("Sounding data", "sounding")] + ([(f"Forecast data ({fc})", fc)] if fc else [])
@@ -149,7 +163,7 @@ def summary_text(cfg, sources, res: ReliabilityIndices, n_days: int, synthetic: 
         i1 = _fmt_index(res.i1[j], int(res.tp[j] + res.fp[j]), res.accuracy_i1[j], res.i1_reason[j])
         i2 = _fmt_index(res.i2[j], int(res.tp[j] + res.fn[j]), res.accuracy_i2[j], res.i2_reason[j])
         counts = f"{res.tp[j]} {res.fp[j]} {res.fn[j]} {res.tn[j]}"
-        lines.append(f"{label:<24}{i1:<30}{i2:<30}{counts:>16}")
+        lines.append(f"{label:<24}{i1:<30}{i2:<30}{counts:>16}{int(unknown[j]):>9}")
     lines += [
         "",
         "Table 2  Decision thresholds (I1 of the forecast-based prediction)",
@@ -168,9 +182,11 @@ def run(cfg, rep, **options) -> list[Path]:
     hist = history_mask(cfg, db)
     if not db.predicted:
         raise DataError(f'{db.path}: source: no prediction sources besides "{ACTUAL}"')
-    sources, res = compute_indices(cfg, db, hist)
+    sources, res, unknown = compute_indices(cfg, db, hist)
     written = [
-        write_csv_atomic(indices_table(sources, res, db.synthetic), cfg.out_dir / INDICES_NAME),
+        write_csv_atomic(
+            indices_table(sources, res, unknown, db.synthetic), cfg.out_dir / INDICES_NAME
+        ),
         write_csv_atomic(
             thresholds_table(sources, res, db.synthetic), cfg.out_dir / THRESHOLDS_NAME
         ),
@@ -185,5 +201,5 @@ def run(cfg, rep, **options) -> list[Path]:
         skipped=skipped_days(cfg, db),
         extra={"history_days": int(hist.sum()), "synthetic": db.synthetic},
     )
-    rep.result(summary_text(cfg, sources, res, int(hist.sum()), db.synthetic))
+    rep.result(summary_text(cfg, sources, res, unknown, int(hist.sum()), db.synthetic))
     return written

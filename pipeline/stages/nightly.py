@@ -71,28 +71,37 @@ def remove_temporaries(out_dir: Path, rep) -> None:
 
 
 def summary_text(cfg, day: dt.date) -> str:
-    """The day's decision per forecast update, with f_opt, P_opt, M_gas_opt and margins."""
+    """The day's decision per forecast update, with f_opt, P_opt, M_gas_opt and margins,
+    whether the update was usable in time, the outcome, and the reasons of no-data rows."""
     df = read_decisions(cfg.out_dir / DECISIONS_NAME)
     rows = df[df["date"] == day]
     head = "SYNTHETIC WORLD - " if cfg.data.synthetic else ""
     lines = [
         f"{head}nightly {day} ({cfg.site.name}): p0 = {cfg.decision.p0:g}",
         f"  {'update':<7}{'decision':<9}{'f_opt':>8}{'P_opt':>7}{'thresh':>8}"
-        f"{'M_gas_opt kg':>14}{'dM_up kg':>10}{'dM_low kg':>10}",
+        f"{'M_gas_opt kg':>14}{'dM_up kg':>10}{'dM_low kg':>10}  {'issued (UTC)':<28}outcome",
     ]
+    notes = []
     for r in rows.itertuples():
+        usable = "" if str(r.usable).lower() == "true" else " (late)"
         lines.append(
-            f"  fc-{int(r.lead_h):02d}  {r.decision:<9}{r.f_opt:>8.4f}{r.p_opt:>7.3f}"
-            f"{r.threshold:>8.3f}{r.m_gas_opt_kg:>14.1f}{_margin(r.dm_upper_kg)}"
-            f"{_margin(r.dm_lower_kg)}"
+            f"  fc-{int(r.lead_h):02d}  {r.decision:<9}{r.f_opt:>8.4f}{_number(r.p_opt, 7, 3)}"
+            f"{r.threshold:>8.3f}{r.m_gas_opt_kg:>14.1f}{_number(r.dm_upper_kg, 10, 1)}"
+            f"{_number(r.dm_lower_kg, 10, 1)}  {r.issued_at + usable:<28}{r.actual_success}"
         )
-    lines.append("  margins: none where P_opt < p0; dM_low assumes ballast can be dropped (Eq. 24)")
-    return "\n".join(lines)
+        if isinstance(r.reason, str) and r.reason:
+            notes.append(f"  fc-{int(r.lead_h):02d} no-data: {r.reason}")
+    lines.append(
+        "  margins: none where P_opt < p0; dM_low keeps the ballast (the balloon of P_hat); "
+        f"late: issued after the decision was due ({cfg.schedule.decision_lead_h:g} h "
+        "before launch)"
+    )
+    return "\n".join(lines + notes)
 
 
-def _margin(value: float) -> str:
-    """A gas-mass margin [kg] in a 10-wide column, "none" where P_opt < p0 left it undefined."""
-    return f"{'none':>10}" if np.isnan(value) else f"{value:>10.1f}"
+def _number(value: float, width: int, digits: int) -> str:
+    """A number in a column of ``width``; "none" where it is undefined (NaN)."""
+    return f"{'none':>{width}}" if np.isnan(value) else f"{value:>{width}.{digits}f}"
 
 
 def run(cfg, rep, day: dt.date | None = None) -> list[Path]:

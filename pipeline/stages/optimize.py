@@ -49,19 +49,30 @@ import xarray as xr
 
 from pipeline.balloon.gas import DM_LOWER_NOTE, gas_mass_kg, gas_mass_margins
 from pipeline.compute import map_blocks
-from pipeline.coverage import data_availability, input_paths
+from pipeline.coverage import analysis_availability, forecast_availability, input_paths, iso
 from pipeline.days import altitude_grid, campaign_days, history_days
 from pipeline.errors import DataError, InputError
 from pipeline.io.atomic import write_csv_atomic, write_netcdf_atomic
 from pipeline.io.manifest import update_manifest
 from pipeline.io.readers import open_cached
 from pipeline.outputs import (
+    BOARD,
+    CONFIRM,
+    DECISION_COLUMNS,
+    DECISION_EXTRA_COLUMNS,
     DECISIONS_NAME,
     ERROR_STATS_NAME,
+    FAILURE,
     HISTORY_COLUMNS,
     HISTORY_NAME,
+    NO_DATA,
     OPTIMIZE_NAME,
+    OUTCOME_COLUMNS,
+    PENDING,
+    STOP,
+    SUCCESS,
     THRESHOLDS_NAME,
+    UNKNOWN,
 )
 from pipeline.stats.probability import (
     free_lift_grid,
@@ -70,9 +81,8 @@ from pipeline.stats.probability import (
     p_hat,
     zone_bounds,
 )
-from pipeline.stats.zones import reached, zone_success
+from pipeline.stats.zones import zone_outcome
 
-DM_LOWER_BASIS = "M_gr only (ballast dropped), Eq. 24 as printed"
 STAT_NAMES = ("mean_east", "std_east", "mean_north", "std_north")
 BLOCK_DAYS = 32
 """Launch days per dask task: their (day, lead, free lift) trajectories fly in one call."""
@@ -118,40 +128,61 @@ class DayPlan:
 
 def _fly(integrate, field, launch_s, plan: DayPlan, t_h_s: np.ndarray, run):
     """Trajectories (lat, lon) (n, m) of n ascents from the site: launch times launch_s (n,)
-    [s since 1970], times t_h_s (n, m) [s], run (n,) each one's run in ``field``."""
+    [s since 1970], times t_h_s (n, m) [s], run (n,) each one's run in ``field``; rows whose
+    run is negative (no data) are not flown and stay NaN."""
     n, m = t_h_s.shape
-    traj = integrate(
-        field,
-        launch_s,
-        np.full(n, plan.site_lat_deg),
-        np.full(n, plan.site_lon_deg),
-        plan.altitude_m[:m],
-        t_h_s,
-        run=run,
-        launch_altitude_m=plan.site_altitude_m,
-    )
-    return np.asarray(traj.lat, dtype=float), np.asarray(traj.lon, dtype=float)
+    lat, lon = np.full((n, m), np.nan), np.full((n, m), np.nan)
+    fly = np.flatnonzero(run >= 0)
+    if fly.size:
+        traj = integrate(
+            field,
+            launch_s[fly],
+            np.full(fly.size, plan.site_lat_deg),
+            np.full(fly.size, plan.site_lon_deg),
+            plan.altitude_m[:m],
+            t_h_s[fly],
+            run=run[fly],
+            launch_altitude_m=plan.site_altitude_m,
+        )
+        lat[fly], lon[fly] = traj.lat, traj.lon
+    return lat, lon
 
 
 def optimize_days(
-    plan: DayPlan, forecast_field, analysis_field, launch_s, integrate=None
+    plan: DayPlan,
+    forecast_field,
+    analysis_field,
+    launch_s,
+    integrate=None,
+    *,
+    forecast_run=None,
+    analysis_run=None,
+    fixed_f_opt=None,
 ) -> dict[str, np.ndarray]:
     """Steps 1-4 of the module docstring for D launches at once; arrays (D, L, ...).
 
-    launch_s (D,): launch times [s since 1970-01-01 UTC]; forecast_field: D x L runs, run
-    d L + i the forecast of lead ``plan.leads_h[i]`` for launch d; analysis_field: the
-    "actual" atmosphere, run d around launch d; integrate: ``integrate_ascents`` (or a
-    stand-in of the same signature). Every (day, lead, free lift) of the grid is flown in one
-    call, and the refinement of Eqs. 19 and 23 runs on all (day, lead) problems at once.
-    Returns p_hat (D, L, F), f_opt, p_opt, f_bar_min, f_bar_max, altitude_best (D, L),
-    lat_pred, lon_pred, t_h, p_good, lat_actual, lon_actual (D, L, A), actual_success
-    (D, L) as 1.0/0.0/NaN (NaN: the actual trajectory could not be flown).
+    launch_s (D,): launch times [s since 1970-01-01 UTC]; forecast_field holds the forecast
+    runs, ``forecast_run`` (D, L) the run of each (day, lead) (default d L + i; -1: no run,
+    not flown); analysis_field: the "actual" atmosphere, ``analysis_run`` (D,) each day's
+    run (default d; -1: no analyses, not flown); fixed_f_opt (D, L): an f_opt already issued
+    (NaN: optimise), flown as it is; integrate: ``integrate_ascents`` (or a stand-in of the
+    same signature). Every (day, lead, free lift) of the grid is flown in one call, and the
+    refinement of Eqs. 19 and 23 runs on all (day, lead) problems at once.
+    Returns p_hat (D, L, F), f_opt, p_opt (NaN: missing data), f_bar_min, f_bar_max,
+    f_bar_min_at_limit, f_bar_max_at_limit (P_hat >= p0 at the grid's bound), altitude_best
+    (D, L), lat_pred, lon_pred, t_h, p_good, lat_actual, lon_actual (D, L, A), actual_success
+    (D, L) as 1.0/0.0/NaN (:func:`pipeline.stats.zones.zone_outcome`; NaN: unknown).
     """
     if integrate is None:
         from pipeline.trajectory import integrate_ascents as integrate
     launch_s = np.atleast_1d(np.asarray(launch_s, dtype=float))
     n_days, n_leads, f = launch_s.size, plan.leads_h.size, plan.free_lift
     n_runs, nb = n_days * n_leads, plan.n_band
+    if forecast_run is None:
+        forecast_run = np.arange(n_runs)
+    if analysis_run is None:
+        analysis_run = np.arange(n_days)
+    forecast_run = np.asarray(forecast_run, dtype=np.int64).reshape(n_runs)
     alt_b = plan.altitude_m[:nb]
     t_h_grid = plan.t_h_s(f)[:, :nb]  # (F, nb)
     lat, lon = _fly(
@@ -160,7 +191,7 @@ def optimize_days(
         np.repeat(launch_s, n_leads * f.size),
         plan,
         np.tile(t_h_grid, (n_runs, 1)),
-        run=np.repeat(np.arange(n_runs), f.size),
+        run=np.repeat(forecast_run, f.size),
     )
     lat = lat.reshape(n_days, n_leads, f.size, nb)
     lon = lon.reshape(n_days, n_leads, f.size, nb)
@@ -180,11 +211,13 @@ def optimize_days(
     f_opt, _, f_lo, f_hi = optimize_free_lift(
         f, p_grid, p_hat_at, plan.p0, plan.reference_free_lift
     )
+    if fixed_f_opt is not None:
+        f_opt = np.where(np.isfinite(fixed_f_opt), fixed_f_opt, f_opt)
     t_h_opt = plan.t_h_s(f_opt)  # (D, L, A)
     flat = (np.repeat(launch_s, n_leads), plan, t_h_opt.reshape(n_runs, -1))
-    lat_pred, lon_pred = _fly(integrate, forecast_field, *flat, run=np.arange(n_runs))
+    lat_pred, lon_pred = _fly(integrate, forecast_field, *flat, run=forecast_run)
     lat_act, lon_act = _fly(
-        integrate, analysis_field, *flat, run=np.repeat(np.arange(n_days), n_leads)
+        integrate, analysis_field, *flat, run=np.repeat(np.asarray(analysis_run), n_leads)
     )
     shape = t_h_opt.shape
     lat_pred, lon_pred, lat_act, lon_act = (
@@ -202,14 +235,18 @@ def optimize_days(
         plan.h2_m,
         return_altitude=True,
     )
-    success = zone_success(lat_act, lon_act, plan.altitude_m, plan.h1_m, plan.h2_m, plan.zones)
-    below_p0 = p_opt < plan.p0
+    outcome = zone_outcome(
+        lat_act, lon_act, t_h_opt, plan.altitude_m, plan.h1_m, plan.h2_m, plan.zones
+    )
+    acceptable = p_opt >= plan.p0
     return {
         "p_hat": p_grid,
         "f_opt": f_opt,
         "p_opt": p_opt,
-        "f_bar_min": np.where(below_p0, np.nan, f_lo),
-        "f_bar_max": np.where(below_p0, np.nan, f_hi),
+        "f_bar_min": np.where(acceptable, f_lo, np.nan),
+        "f_bar_max": np.where(acceptable, f_hi, np.nan),
+        "f_bar_min_at_limit": acceptable & (p_grid[..., 0] >= plan.p0),
+        "f_bar_max_at_limit": acceptable & (p_grid[..., -1] >= plan.p0),
         "altitude_best": h_best,
         "lat_pred": lat_pred,
         "lon_pred": lon_pred,
@@ -217,8 +254,15 @@ def optimize_days(
         "p_good": pg,
         "lat_actual": lat_act,
         "lon_actual": lon_act,
-        "actual_success": np.where(reached(lat_act), success.astype(float), np.nan),
+        "actual_success": outcome,
     }
+
+
+def first_gap_m(lat: np.ndarray, t_h_s: np.ndarray, altitude_m: np.ndarray, n: int):
+    """First grid altitude below index n where a trajectory has no position although the
+    balloon reaches it (t_h finite): where it left the data; NaN if none. (..., A) -> (...)"""
+    gap = np.isnan(lat[..., :n]) & np.isfinite(t_h_s[..., :n])
+    return np.where(gap.any(axis=-1), altitude_m[np.argmax(gap, axis=-1)], np.nan)
 
 
 # ----------------------------------------------------------------------------- stage inputs
@@ -317,40 +361,125 @@ class BlockResult:
     """{YYYY-MM-DD: reason}"""
 
 
-def optimize_block(days, *, plan: DayPlan, analysis_paths, forecast_paths) -> BlockResult:
+def optimize_block(
+    days, *, plan: DayPlan, analysis_paths, forecast_paths, issued_f_opt=None
+) -> BlockResult:
     """:func:`optimize_days` for the launch datetimes ``days`` (one dask task).
 
-    One forecast field holds every (day, lead) run of the block and one analysis field every
-    day's window. A day whose data are missing (:func:`pipeline.coverage.data_availability`)
-    or hold NaN is skipped, with the reason.
+    One forecast field holds every available (day, lead) run of the block and one analysis
+    field every covered day's window (:mod:`pipeline.coverage`). A (day, lead) whose run is
+    missing, holds NaN, left the data or meets NaN statistics in [h1, h2] gets P_opt NaN and
+    a ``reason``; a day whose analyses do not cover the flight gets the outcome "pending"
+    (the analyses end before it) or "unknown". A day without any forecast run is skipped,
+    with the reason. ``issued_f_opt``: {YYYY-MM-DD: f_opt (L,)} of decisions already issued.
     """
     from pipeline.atmosphere.wind_field import AnalysisField, ForecastField, to_seconds
 
     days = np.asarray(days, dtype="datetime64[ns]")
     ana, fc = open_cached("analysis", analysis_paths), open_cached("forecast", forecast_paths)
-    n_leads = plan.leads_h.size
     flight_s = float(np.ceil(np.nanmax(plan.t_h_s(plan.free_lift[0]))))  # slowest ascent
-    reason, inits_s = data_availability(to_seconds(days), flight_s, ana, fc, plan.leads_h)
-    skipped = {str(d)[:10]: reason[i] for i, d in enumerate(days) if reason[i]}
-    ok = reason == ""
-    inits_s = np.stack([inits_s[lead] for lead in plan.leads_h], axis=1)[ok]  # (D, L)
-    days = days[ok]
-    inits = (inits_s * 1e9).astype(np.int64).astype("datetime64[ns]")
-    t_end = days + np.timedelta64(int(flight_s), "s")
+    launch_s = to_seconds(days)
+    fc_reason, inits = forecast_availability(launch_s, flight_s, fc, plan.leads_h)
+    some = (fc_reason == "").any(axis=1)
+    skipped = {str(d)[:10]: fc_reason[i, 0] for i, d in enumerate(days) if not some[i]}
+    days, launch_s, fc_reason = days[some], launch_s[some], fc_reason[some]
+    inits_s = np.stack([inits[lead][some] for lead in plan.leads_h], axis=1)  # (D, L)
     if days.size == 0:
         return BlockResult(days, {}, skipped)
+    t_end = days + np.timedelta64(int(flight_s), "s")
+    n_days, n_leads = days.size, plan.leads_h.size
+    fc_ok = (fc_reason == "").ravel()
+    init_ns = (inits_s.ravel()[fc_ok] * 1e9).astype(np.int64).astype("datetime64[ns]")
     fc_field = ForecastField.from_dataset(
-        fc, inits.ravel(), np.repeat(days, n_leads), np.repeat(t_end, n_leads)
+        fc, init_ns, np.repeat(days, n_leads)[fc_ok], np.repeat(t_end, n_leads)[fc_ok]
     )
-    an_field = AnalysisField.from_dataset(ana, days, t_end)
-    finite = fc_field.finite_run.reshape(days.size, n_leads)
-    for i in np.flatnonzero(~finite.all(axis=1) | ~an_field.finite_run):
-        what = [f"forecast {str(t)[:16]}" for t in inits[i][~finite[i]]]
-        what += [] if an_field.finite_run[i] else ["the analyses (actual)"]
-        skipped[str(days[i])[:10]] = "NaN in " + ", ".join(what)
-    good = finite.all(axis=1) & an_field.finite_run
-    arrays = optimize_days(plan, fc_field, an_field, to_seconds(days))
-    return BlockResult(days[good], {k: a[good] for k, a in arrays.items()}, skipped)
+    forecast_run = np.full(n_days * n_leads, -1)
+    forecast_run[fc_ok] = np.arange(fc_ok.sum())
+    for r, k in enumerate(np.flatnonzero(fc_ok)):
+        if not fc_field.finite_run[r]:
+            fc_reason.flat[k] = (
+                f"NaN in forecast {iso(inits_s.flat[k])} (fc-{plan.leads_h[k % n_leads]:02d})"
+            )
+            forecast_run[k] = -1
+    an_reason = analysis_availability(launch_s, flight_s, ana)
+    an_ok = an_reason == ""
+    analysis_run = np.full(n_days, -1)
+    an_field = None
+    if an_ok.any():
+        an_field = AnalysisField.from_dataset(ana, days[an_ok], t_end[an_ok])
+        analysis_run[an_ok] = np.arange(an_ok.sum())
+        for r, i in enumerate(np.flatnonzero(an_ok)):
+            if not an_field.finite_run[r]:
+                an_reason[i], analysis_run[i] = "NaN in the analyses (actual)", -1
+    fixed = None
+    if issued_f_opt:
+        fixed = np.array(
+            [issued_f_opt.get(str(d)[:10], np.full(n_leads, np.nan)) for d in days], dtype=float
+        )
+    arrays = optimize_days(
+        plan,
+        fc_field,
+        an_field,
+        launch_s,
+        forecast_run=forecast_run.reshape(n_days, n_leads),
+        analysis_run=analysis_run,
+        fixed_f_opt=fixed,
+    )
+    last_analysis_s = float(to_seconds(ana["time"].values).max())
+    arrays.update(
+        _explanations(
+            plan, arrays, fc_reason, an_reason, launch_s + flight_s > last_analysis_s, inits_s
+        )
+    )
+    arrays["run_init_s"] = inits_s
+    return BlockResult(days, arrays, skipped)
+
+
+def _explanations(plan: DayPlan, arrays, fc_reason, an_reason, beyond, inits_s) -> dict:
+    """Decision reasons and outcomes as text, (D, L) object arrays.
+
+    reason: why P_opt is NaN (the run's reason, NaN statistics in the band, the trajectory
+    at f_opt leaving the data); outcome: success | failure | unknown | pending with
+    outcome_reason; ``beyond`` (D,): the flight ends after the last analysis (pending).
+    """
+    n_days, n_leads = fc_reason.shape
+    leads = [f"fc-{int(lead):02d}" for lead in plan.leads_h]
+    reason = np.array(fc_reason, dtype=object)
+    nb = plan.n_band
+    lo = max(int(np.searchsorted(plan.altitude_m, plan.h1_m, side="right")) - 1, 0)
+    stats_nan = ~np.isfinite(np.stack(plan.stats)[:, :, lo:nb]).all(axis=0)  # (L, nb - lo)
+    left_m = first_gap_m(arrays["lat_pred"], arrays["t_h"], plan.altitude_m, nb)
+    act_left_m = first_gap_m(arrays["lat_actual"], arrays["t_h"], plan.altitude_m, nb)
+    outcome = np.full((n_days, n_leads), "", dtype=object)
+    outcome_reason = np.full((n_days, n_leads), "", dtype=object)
+    for i, j in np.ndindex(n_days, n_leads):
+        if np.isnan(arrays["p_opt"][i, j]) and not reason[i, j]:
+            run = f"forecast {iso(inits_s[i, j])} ({leads[j]})"
+            if stats_nan[j].any():
+                h = plan.altitude_m[lo + int(np.argmax(stats_nan[j]))]
+                reason[i, j] = f"{ERROR_STATS_NAME}: statistics of {leads[j]} NaN at {h:.0f} m"
+            elif np.isfinite(left_m[i, j]):
+                reason[i, j] = (
+                    f"{run}: the trajectory at f_opt left the forecast data (top level, "
+                    f"region or time span) at {left_m[i, j]:.0f} m"
+                )
+            else:
+                reason[i, j] = f"{run}: P_hat undefined in [h1, h2]"
+        a = arrays["actual_success"][i, j]
+        if an_reason[i]:
+            outcome[i, j] = PENDING if beyond[i] else UNKNOWN
+            outcome_reason[i, j] = an_reason[i] + (
+                " (after the last analysis)" if beyond[i] else ""
+            )
+        elif np.isnan(a):
+            outcome[i, j] = UNKNOWN
+            outcome_reason[i, j] = (
+                "the actual trajectory left the analyses (top level or region) at "
+                f"{act_left_m[i, j]:.0f} m without having been in the zone"
+            )
+        else:
+            outcome[i, j] = SUCCESS if a == 1.0 else FAILURE
+    return {"reason": reason, "outcome": outcome, "outcome_reason": outcome_reason}
 
 
 def _merge_blocks(parts: list[BlockResult]) -> BlockResult:
@@ -375,36 +504,49 @@ PER_LEAD = ("f_opt", "p_opt", "f_bar_min", "f_bar_max", "altitude_best", "actual
 PER_ALTITUDE = ("p_good", "lat_pred", "lon_pred", "t_h", "lat_actual", "lon_actual")
 
 
+def iso_utc(t_s) -> np.ndarray:
+    """Times [s since 1970] as ISO 8601 UTC text, ``YYYY-MM-DDTHH:MM:SSZ``."""
+    secs = np.round(np.asarray(t_s, dtype=float)).astype(np.int64).astype("datetime64[s]")
+    return np.char.add(np.datetime_as_string(secs, unit="s"), "Z").astype(object)
+
+
 def decision_rows(cfg, result: BlockResult, thresholds: np.ndarray, leads_h: np.ndarray):
-    """decisions.csv rows (DESIGN 4.4 columns first) of the optimised days, as a DataFrame."""
+    """decisions.csv rows (DESIGN 4.4 columns first, then DECISION_EXTRA_COLUMNS)."""
+    from pipeline.atmosphere.wind_field import to_seconds
     from pipeline.stages.decide import launch_decision
 
     n_days, n_leads = result.days.size, leads_h.size
-    get = {k: result.arrays[k].reshape(-1) for k in PER_LEAD}
+    get = {k: result.arrays[k].reshape(-1) for k in result.arrays if result.arrays[k].ndim == 2}
     m_gas = gas_mass_kg(get["f_opt"], cfg.balloon)
     dm_up, dm_low = gas_mass_margins(get["f_bar_min"], get["f_bar_max"], m_gas, cfg.balloon)
     thr = np.tile(thresholds, n_days)
-    success = pd.array(
-        [None if np.isnan(s) else bool(s) for s in get["actual_success"]], dtype="boolean"
-    )
-    return pd.DataFrame(
-        {
-            "day": np.repeat(result.days, n_leads),
-            "lead_h": np.tile(leads_h, n_days),
-            "f_opt": get["f_opt"],
-            "p_opt": get["p_opt"],
-            "m_gas_opt_kg": m_gas,
-            "f_bar_min": get["f_bar_min"],
-            "f_bar_max": get["f_bar_max"],
-            "dm_upper_kg": dm_up,
-            "dm_lower_kg": dm_low,
-            "threshold": thr,
-            "decision": launch_decision(get["p_opt"], thr, cfg.decision.stop_probability),
-            "actual_success": success,
-            "altitude_best_m": get["altitude_best"],
-            "dm_lower_basis": DM_LOWER_BASIS,
-        }
-    )
+    launch_s = np.repeat(to_seconds(result.days), n_leads)
+    issued_s = get["run_init_s"] + cfg.fetch.dissemination_delay_h * 3600.0
+    due_s = launch_s - cfg.schedule.decision_lead_h * 3600.0
+    columns = {
+        "day": np.repeat(result.days, n_leads),
+        "lead_h": np.tile(leads_h, n_days),
+        "f_opt": get["f_opt"],
+        "p_opt": get["p_opt"],
+        "m_gas_opt_kg": m_gas,
+        "f_bar_min": get["f_bar_min"],
+        "f_bar_max": get["f_bar_max"],
+        "dm_upper_kg": dm_up,
+        "dm_lower_kg": dm_low,
+        "threshold": thr,
+        "decision": launch_decision(get["p_opt"], thr, cfg.decision.stop_probability),
+        "actual_success": get["outcome"],
+        "reason": get["reason"],
+        "usable": issued_s <= due_s,
+        "run_init": iso_utc(get["run_init_s"]),
+        "issued_at": iso_utc(issued_s),
+        "dm_lower_eq24_kg": dm_low,
+        "f_bar_min_at_limit": get["f_bar_min_at_limit"],
+        "f_bar_max_at_limit": get["f_bar_max_at_limit"],
+        "altitude_best_m": get["altitude_best"],
+        "outcome_reason": get["outcome_reason"],
+    }
+    return pd.DataFrame({c: columns[c] for c in DECISION_COLUMNS + DECISION_EXTRA_COLUMNS})
 
 
 def optimize_dataset(cfg, plan: DayPlan, result: BlockResult, synthetic: bool):
@@ -432,11 +574,12 @@ def optimize_dataset(cfg, plan: DayPlan, result: BlockResult, synthetic: bool):
         "lat_actual": "actual trajectory (analysis) flown with f_opt of this update",
         "lon_actual": "actual trajectory (analysis) flown with f_opt of this update",
         "f_opt": "optimal fractional free lift (Eq. 19)",
-        "p_opt": "P_hat at f_opt",
+        "p_opt": "P_hat at f_opt (NaN: missing data, decision no-data)",
         "f_bar_min": "lowest free lift with P_hat >= p0 (Eq. 23)",
         "f_bar_max": "highest free lift with P_hat >= p0 (Eq. 23)",
         "altitude_best": "altitude of the maximum of P_good in [h1, h2] at f_opt",
-        "actual_success": "1: the actual trajectory at f_opt reached the zone in [h1, h2]",
+        "actual_success": "1: the actual trajectory at f_opt reached the zone in [h1, h2], "
+        "0: it did not, NaN: unknown or pending (decisions.csv actual_success says which)",
     }
     data = {
         "p_hat": (
@@ -478,12 +621,44 @@ def optimize_dataset(cfg, plan: DayPlan, result: BlockResult, synthetic: bool):
     return ds
 
 
-def _merge_csv(path: Path, new: pd.DataFrame) -> pd.DataFrame:
-    """The rows of ``path`` for other days, then ``new``, sorted by day and lead (longest first)."""
-    if path.exists():
-        old = pd.read_csv(path, parse_dates=["day"])
-        old["actual_success"] = old["actual_success"].astype("boolean")
-        new = pd.concat([old[~old["day"].isin(new["day"])], new], ignore_index=True)
+def read_issued(path: Path) -> pd.DataFrame | None:
+    """The rows of an existing decisions.csv, read so that they write back byte for byte."""
+    if not path.exists():
+        return None
+    text = {c: object for c in ("reason", "outcome_reason", "run_init", "issued_at")}
+    return pd.read_csv(path, parse_dates=["day"], dtype=text)  # floats round-trip exactly
+
+
+def issued_f_opt(old: pd.DataFrame | None, days: np.ndarray, leads_h: np.ndarray) -> dict:
+    """{YYYY-MM-DD: f_opt (L,)} of the decisions in ``old`` already issued for ``days``
+    (confirm, board or stop: a no-data row is computed again when the data arrive)."""
+    if old is None:
+        return {}
+    out = {}
+    for d in days:
+        rows = old[(old["day"] == pd.Timestamp(d)) & old["decision"].isin([CONFIRM, BOARD, STOP])]
+        if len(rows):
+            f = rows.set_index("lead_h")["f_opt"].reindex(leads_h.tolist()).to_numpy(float)
+            out[str(d)[:10]] = f
+    return out
+
+
+def _merge_csv(old: pd.DataFrame | None, new: pd.DataFrame) -> pd.DataFrame:
+    """The rows of ``old`` for other days, then ``new``, sorted by day and lead (longest
+    first). A (day, lead) decision already issued in ``old`` is kept as it was; only its
+    outcome columns (OUTCOME_COLUMNS) take the new values (a decision is a record)."""
+    if old is not None:
+        key = ["day", "lead_h"]
+        issued = old[old["decision"].isin([CONFIRM, BOARD, STOP])].set_index(key)
+        fresh = new.set_index(key)
+        keep = fresh.index.isin(issued.index)
+        frozen = issued.loc[fresh.index[keep]].copy()
+        for c in OUTCOME_COLUMNS:
+            frozen[c] = fresh.loc[keep, c].to_numpy()
+        fresh = pd.concat([frozen, fresh[~keep]])
+        new = pd.concat(
+            [old[~old["day"].isin(new["day"])], fresh.reset_index()], ignore_index=True
+        )[list(new.columns)]
     return new.sort_values(["day", "lead_h"], ascending=[True, False]).reset_index(drop=True)
 
 
@@ -517,8 +692,11 @@ def _select_days(cfg, day) -> tuple[np.ndarray, np.ndarray]:
     return pick, pick[:0]
 
 
-def _optimize(cfg, rep, plan: DayPlan, day_sets: list[np.ndarray]) -> list[BlockResult]:
-    """Every set of launch datetimes in blocks through dask (one task list for all sets)."""
+def _optimize(
+    cfg, rep, plan: DayPlan, day_sets: list[np.ndarray], issued: dict | None = None
+) -> list[BlockResult]:
+    """Every set of launch datetimes in blocks through dask (one task list for all sets);
+    ``issued``: f_opt of decisions already issued ({YYYY-MM-DD: (L,)})."""
     analysis_paths, forecast_paths = input_paths(cfg)
     per_set = [_blocks(days) for days in day_sets]
     results = map_blocks(
@@ -530,6 +708,7 @@ def _optimize(cfg, rep, plan: DayPlan, day_sets: list[np.ndarray]) -> list[Block
         plan=plan,
         analysis_paths=analysis_paths,
         forecast_paths=forecast_paths,
+        issued_f_opt=issued or None,
     )
     out, start = [], 0
     for blocks in per_set:
@@ -547,18 +726,19 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
     thresholds = read_thresholds(cfg, leads)
     plan = make_plan(cfg, alt, leads, stats)
     camp, hist = _select_days(cfg, day)
-    campaign, history = _optimize(cfg, rep, plan, [camp, hist])
+    out = cfg.out_dir
+    old = read_issued(out / DECISIONS_NAME) if day is not None else None
+    campaign, history = _optimize(cfg, rep, plan, [camp, hist], issued_f_opt(old, camp, leads))
     skipped = {**campaign.skipped, **history.skipped}
     if not campaign.days.size:
         raise DataError(
             f"{cfg.resolve(cfg.data.forecast)}: no campaign day could be optimised "
             f"({'; '.join(f'{k}: {v}' for k, v in list(campaign.skipped.items())[:3])})"
         )
-    out = cfg.out_dir
     rows = decision_rows(cfg, campaign, thresholds, leads)
     ds = optimize_dataset(cfg, plan, campaign, synthetic)
     if day is not None:
-        rows = _merge_csv(out / DECISIONS_NAME, rows)
+        rows = _merge_csv(old, rows)
         ds = _merge_nc(out / OPTIMIZE_NAME, ds)
     written = [
         write_csv_atomic(rows, out / DECISIONS_NAME),
@@ -583,8 +763,17 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
             "dm_lower_note": DM_LOWER_NOTE,
         },
     )
+    mine = rows[rows["day"].isin(campaign.days)]
+    counts = {
+        "no-data": int((mine["decision"] == NO_DATA).sum()),
+        "unusable": int((~mine["usable"].astype(bool)).sum()),
+        **{o: int((mine["actual_success"] == o).sum()) for o in (UNKNOWN, PENDING)},
+    }
     rep.result(
         f"optimize: {campaign.days.size} campaign day(s) x {leads.size} leads x "
-        f"{plan.free_lift.size} free lifts" + (" (SYNTHETIC world)" if synthetic else "")
+        f"{plan.free_lift.size} free lifts"
+        + (" (SYNTHETIC world)" if synthetic else "")
+        + "; "
+        + ", ".join(f"{k} {v}" for k, v in counts.items())
     )
     return written

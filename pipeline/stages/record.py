@@ -3,7 +3,8 @@
 Reads OUT/decisions.csv, OUT/optimize.nc, OUT/error_stats.nc and OUT/campaign.csv, writes
 one recording per campaign day (`recordings/YYYY-MM-DD.rrd`, or only ``day``) and the
 campaign recording (`recordings/campaign.rrd`). The actual trajectory of a day is the one
-flown with the f_opt of the last forecast update (the shortest lead).
+flown with the f_opt of the last forecast update usable before the decision was due
+(:func:`pipeline.stages.decide.last_usable`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import xarray as xr
 
 from pipeline.errors import DataError, InputError
 from pipeline.io.manifest import update_manifest
+from pipeline.io.products import outcome_value, read_decisions_csv
 from pipeline.outputs import (
     CAMPAIGN_NAME,
     CAMPAIGN_RECORDING,
@@ -29,6 +31,7 @@ from pipeline.outputs import (
 )
 from pipeline.recording.campaign import CampaignData, write_campaign_recording
 from pipeline.recording.day import DayData, write_day_recording
+from pipeline.stages.decide import last_usable
 
 OPTIMIZE_VARIABLES = {
     "p_hat": ("day", "lead_h", "free_lift"),
@@ -54,22 +57,9 @@ def _need(path: Path, stage: str) -> Path:
 
 def read_decisions(path: Path) -> pd.DataFrame:
     """decisions.csv with `day` as launch datetimes and `date` as calendar dates."""
-    df = pd.read_csv(_need(path, "optimize"))
-    missing = [c for c in DECISION_COLUMNS if c not in df.columns]
-    if missing:
-        raise DataError(f"{path}: columns {missing} missing; expected {list(DECISION_COLUMNS)}")
-    df["day"] = pd.to_datetime(df["day"])
+    df = read_decisions_csv(path, DECISION_COLUMNS)
     df["date"] = df["day"].dt.date
-    df["decision"] = df["decision"].fillna("").astype(str)
     return df.sort_values(["day", "lead_h"], ascending=[True, False]).reset_index(drop=True)
-
-
-def _outcome(values: pd.Series) -> np.ndarray:
-    """actual_success as 1.0 / 0.0 / NaN (CSV may hold True/False, 1/0 or empty)."""
-    text = values.astype(str).str.strip().str.lower()
-    return np.select(
-        [text.isin(["true", "1", "1.0"]), text.isin(["false", "0", "0.0"])], [1.0, 0.0], np.nan
-    )
 
 
 def _open_optimize(path: Path) -> xr.Dataset:
@@ -107,7 +97,7 @@ def day_data(
             f"error_stats.nc: source: {missing} missing (have {list(stats['source'].values)})"
         )
     s = stats.sel(source=names)
-    last = int(np.argmin(rows["lead_h"].to_numpy()))
+    last = int(np.flatnonzero(rows["lead_h"].to_numpy() == last_usable(rows)["lead_h"].iloc[0])[0])
     col = {
         c: rows[c].to_numpy(dtype=np.float64)
         for c in (
@@ -141,7 +131,7 @@ def day_data(
         p_hat=o["p_hat"].to_numpy(),
         p_good=o["p_good"].to_numpy(),
         decision=rows["decision"].to_numpy(dtype=str),
-        actual_success=_outcome(rows["actual_success"]),
+        actual_success=outcome_value(rows["actual_success"]),
         stats_altitude_m=s["altitude"].values.astype(np.float64),
         std_east_m_s=s["std_east"].to_numpy(),
         std_north_m_s=s["std_north"].to_numpy(),
@@ -174,7 +164,7 @@ def campaign_data(
         decision=place(
             decisions["decision"].to_numpy(dtype=object), np.full(grid.shape, "", dtype=object)
         ).astype(str),
-        actual_success=place(_outcome(decisions["actual_success"])),
+        actual_success=place(outcome_value(decisions["actual_success"])),
         campaign_table=table.to_string(index=False),
         synthetic=synthetic,
     )

@@ -14,8 +14,10 @@ predicted) give, per altitude h and rectangle:
   linearly interpolated in altitude to them when they fall between grid points).
 
 Every function is vectorised over arbitrary leading dims (days x leads x free lifts): the
-last axis is altitude. Altitudes a trajectory did not reach (NaN position) give NaN P_good
-and are left out of the maximum; a trajectory reaching none of [h1, h2] has P_hat = 0.
+last axis is altitude. Missing data are not a zero: a NaN position (the trajectory left the
+wind data) or NaN statistics at an altitude of [h1, h2] give NaN P_good there, and P_hat is
+NaN (unknown) when P_good is NaN at any altitude of the band. Only altitudes the balloon
+cannot reach (t_h NaN: above its ceiling) count as P_good = 0.
 
 :func:`p_good_monte_carlo` is the cross-check: velocity errors sampled from the same
 Gaussians move the predicted point by e t_h (Eq. 12), and the fraction of samples inside
@@ -149,14 +151,18 @@ def _band_inputs(arrays, altitude_m, h1_m, h2_m):
     return band, [_to_band(a, i0, i1, w) for a in full]
 
 
-def _max_over_band(p: np.ndarray, band_m: np.ndarray, return_altitude: bool):
-    filled = np.where(np.isnan(p), -1.0, p)
-    k = np.argmax(filled, axis=-1)
-    best = np.take_along_axis(filled, k[..., None], axis=-1)[..., 0]
-    p_hat = np.maximum(best, 0.0)
+def _max_over_band(p: np.ndarray, t_h_s: np.ndarray, band_m: np.ndarray, return_altitude: bool):
+    """max over the band of P_good (...,  n_band): 0 where t_h is NaN (not reachable), NaN if
+    any reachable altitude has NaN P_good (missing data); with the altitude of the maximum."""
+    p = np.where(np.isnan(t_h_s), 0.0, p)
+    unknown = np.isnan(p).any(axis=-1)
+    k = np.argmax(np.where(np.isnan(p), -1.0, p), axis=-1)
+    best = np.take_along_axis(p, k[..., None], axis=-1)[..., 0]
+    p_hat = np.where(unknown, np.nan, best)
     if not return_altitude:
         return p_hat
-    return p_hat, np.where(best >= 0, band_m[k], np.nan)
+    reached = np.take_along_axis(np.broadcast_to(t_h_s, p.shape), k[..., None], -1)[..., 0]
+    return p_hat, np.where(unknown | np.isnan(reached), np.nan, band_m[k])
 
 
 def p_hat(
@@ -176,8 +182,9 @@ def p_hat(
     """P_hat = max over h in [h1, h2] of P_good(h), Eq. 18 (a lower bound of Eq. 17).
 
     Arguments as :func:`p_good` with altitude last, on the grid ``altitude_m`` (n_alt,) [m];
-    h1_m, h2_m: the release band [m]. Returns P_hat (...) and, with ``return_altitude``,
-    the altitude of the maximum [m] (NaN when no altitude of the band was reached).
+    h1_m, h2_m: the release band [m]. Returns P_hat (...), NaN where data are missing in the
+    band (see the module docstring), and, with ``return_altitude``, the altitude of the
+    maximum [m] (NaN when P_hat is NaN or no altitude of the band can be reached).
     """
     band, args = _band_inputs(
         (lat_deg, lon_deg, t_h_s, mean_east, std_east, mean_north, std_north),
@@ -185,7 +192,7 @@ def p_hat(
         h1_m,
         h2_m,
     )
-    return _max_over_band(p_good(*args, zones), band, return_altitude)
+    return _max_over_band(p_good(*args, zones), args[2], band, return_altitude)
 
 
 def free_lift_grid(
@@ -308,22 +315,25 @@ def optimize_free_lift(free_lift, p_hat_grid, p_hat_at, p0: float, fallback_free
     crossing found by bisection inside that interval (:func:`bisect_crossing`, to 1e-12).
     When P_hat >= p0 up to a bound of the grid, that bound (the structural limit of
     Eqs. 21-22) is returned. f_bar_* are NaN when P_opt < p0. When P_hat is 0 on the whole
-    grid, f_opt is ``fallback_free_lift`` (the reference free lift) and P_opt = 0.
+    grid, f_opt is ``fallback_free_lift`` (the reference free lift) and P_opt = 0. Free lifts
+    whose P_hat is NaN (missing data) are left out of the maximum and count as below p0;
+    when P_hat is NaN on the whole grid, f_opt is the fallback and P_opt is NaN.
 
     Returns (f_opt, p_opt, f_bar_min, f_bar_max), each of the leading shape (...).
     """
     f = np.asarray(free_lift, dtype=float)
     grid = np.asarray(p_hat_grid, dtype=float)
-    j = np.argmax(grid, axis=-1)
+    no_data = np.isnan(grid).all(axis=-1)
+    j = np.argmax(np.where(np.isnan(grid), -1.0, grid), axis=-1)
     grid_p = np.take_along_axis(grid, j[..., None], axis=-1)[..., 0]
     found = grid_p > 0.0
     lower, upper = f[np.maximum(j - 1, 0)], f[np.minimum(j + 1, f.size - 1)]
     x, neg_p = minimize_bounded(lambda x: -p_hat_at(x), lower, upper, xatol=1e-7)
     refined = (upper > lower) & (-neg_p > grid_p)
     f_opt = np.where(found, np.where(refined, x, f[j]), float(fallback_free_lift))
-    p_opt = np.where(found, np.where(refined, -neg_p, grid_p), 0.0)
+    p_opt = np.where(found, np.where(refined, -neg_p, grid_p), np.where(no_data, np.nan, 0.0))
     ok = found & (p_opt >= p0)
-    below = grid < p0
+    below = ~(grid >= p0)  # a free lift without data is not acceptable
     index = np.arange(f.size)
     crossings = []
     for side in (-1, 1):
@@ -420,4 +430,4 @@ def p_hat_monte_carlo(
         h2_m,
     )
     p = p_good_monte_carlo(*args, zones, n_samples=n_samples, seed=seed)
-    return _max_over_band(p, band, return_altitude=False)
+    return _max_over_band(p, args[2], band, return_altitude=False)

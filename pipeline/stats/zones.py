@@ -109,3 +109,23 @@ def reached(lat_deg) -> np.ndarray:
     All-NaN trajectories are missing days (skipped by build-db), not failures.
     """
     return np.isfinite(np.asarray(lat_deg, dtype=np.float64)).any(axis=-1)
+
+
+def zone_outcome(
+    lat_deg, lon_deg, t_h_s, altitude_m, altitude_min_m: float, altitude_max_m: float, zones
+) -> np.ndarray:
+    """Three-valued outcome of trajectories: 1.0 success, 0.0 failure, NaN unknown.
+
+    Success as :func:`zone_success`. A trajectory that did not succeed is a failure only if
+    it is known up to h2: a finite position at every grid altitude up to the first one at or
+    above h2, except where t_h is NaN (above the balloon's ceiling, physically out of reach).
+    Otherwise it left the data (or was never flown) before it could reach h2: unknown.
+    lat_deg, lon_deg (..., n_altitude) [deg]; t_h_s broadcasts to them [s].
+    """
+    lat = np.asarray(lat_deg, dtype=np.float64)
+    alt = np.asarray(altitude_m, dtype=np.float64)
+    success = zone_success(lat, lon_deg, alt, altitude_min_m, altitude_max_m, zones)
+    n_band = int(min(np.searchsorted(alt, altitude_max_m, side="left") + 1, alt.size))
+    t_h = np.broadcast_to(np.asarray(t_h_s, dtype=np.float64), lat.shape)[..., :n_band]
+    known = (np.isfinite(lat[..., :n_band]) | np.isnan(t_h)).all(axis=-1)
+    return np.where(success, 1.0, np.where(known, 0.0, np.nan))
