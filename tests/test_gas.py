@@ -35,17 +35,23 @@ def test_round_trip():
     np.testing.assert_allclose(gas_mass_kg(free_lift_from_gas_mass(m, BALLOON), BALLOON), m)
 
 
-def test_margins_eq24_as_printed():
+def test_margins_of_the_balloon_p_hat_was_computed_for():
+    """Issue 14 item 3: dm_lower_kg is the margin of the model (M_gr + M_bal), so the gas
+    M_gas_opt + dm_lower gives back f_bar_min; Eq. 24 as printed (M_gr alone) is kept as the
+    third value, several times more generous."""
     sigma = 28.9644 / 4.0026
     m_opt = 1.15 * 3300.0 / (sigma - 1.0)
-    up, low = gas_mass_margins(0.10, 0.20, m_opt, BALLOON)
+    up, low, low_eq24 = gas_mass_margins(0.10, 0.20, m_opt, BALLOON)
     assert up == pytest.approx(1.20 * 3300.0 / (sigma - 1.0) - m_opt)  # (M_gr + M_bal)
-    assert low == pytest.approx(1.10 * 3000.0 / (sigma - 1.0) - m_opt)  # M_gr alone
-    assert up == pytest.approx(26.46, abs=0.01)
-    assert low == pytest.approx(-79.37, abs=0.01)
-    assert up >= 0 >= low
+    assert low == pytest.approx(1.10 * 3300.0 / (sigma - 1.0) - m_opt)  # the same balloon
+    assert low_eq24 == pytest.approx(1.10 * 3000.0 / (sigma - 1.0) - m_opt)  # M_gr alone
+    assert up == pytest.approx(26.46, abs=0.01) and low == pytest.approx(-26.46, abs=0.01)
+    assert low_eq24 == pytest.approx(-79.37, abs=0.01)
+    assert free_lift_from_gas_mass(m_opt + low, BALLOON) == pytest.approx(0.10, abs=1e-12)
+    assert free_lift_from_gas_mass(m_opt + up, BALLOON) == pytest.approx(0.20, abs=1e-12)
+    assert up >= 0 >= low > low_eq24
 
 
 def test_margins_nan_when_no_free_lift_reaches_p0():
-    up, low = gas_mass_margins(np.nan, np.nan, 600.0, BALLOON)
-    assert np.isnan(up) and np.isnan(low)
+    up, low, low_eq24 = gas_mass_margins(np.nan, np.nan, 600.0, BALLOON)
+    assert np.isnan(up) and np.isnan(low) and np.isnan(low_eq24)

@@ -140,6 +140,19 @@ def test_p0_crossings_are_roots():
             assert np.interp(x, f, res["p_hat"][i]) == pytest.approx(0.3, abs=0.02)
 
 
+def test_bounds_at_the_structural_limit_are_flagged():
+    """Issue 14 item 3: where P_hat is still >= p0 at free_lift_min / free_lift_max the
+    reported f_bar is that limit and flagged (the true bound lies beyond it)."""
+    f = world_plan().free_lift
+    wide = one_day(world_plan(p0=0.3, half_km=100.0), midpoint_ascents)
+    np.testing.assert_array_equal(wide["f_bar_min"], [f[0], f[0]])
+    np.testing.assert_array_equal(wide["f_bar_max"], [f[-1], f[-1]])
+    assert wide["f_bar_min_at_limit"].all() and wide["f_bar_max_at_limit"].all()
+    narrow = one_day(world_plan(p0=0.3), midpoint_ascents)
+    assert not narrow["f_bar_min_at_limit"].any() and not narrow["f_bar_max_at_limit"].any()
+    assert np.isfinite(narrow["f_bar_min"]).all()
+
+
 def test_no_p0_interval_when_p_opt_below_p0():
     plan = world_plan(p0=0.99)
     res = one_day(plan, midpoint_ascents)
@@ -307,3 +320,26 @@ def test_decision_rows_say_why_when_and_whether_usable(world_files, tmp_path):
     assert rows.loc[no_data, "p_opt"].isna().all() and rows.loc[no_data, "reason"].str.len().all()
     assert rows.loc[~no_data, "decision"].isin(["confirm", "board", "stop"]).all()
     assert rows["actual_success"].tolist()[-2:] == ["pending", "pending"]
+
+
+def test_decision_margins_are_those_of_the_p_hat_balloon(world_files, tmp_path):
+    """Issue 14 item 3 in decisions.csv: M_gas_opt + dm_lower_kg is the gas of f_bar_min for
+    the M_gr + M_bal balloon, and dm_lower_eq24_kg (M_gr alone) is the more generous one."""
+    from pipeline.balloon.gas import free_lift_from_gas_mass
+    from pipeline.config import load_config
+    from pipeline.stages.optimize import decision_rows
+    from tests.conftest import write_config
+
+    days = world_files[0]
+    plan = dataclasses.replace(world_plan(steps=61, p0=0.05), leads_h=LEADS_H)
+    block = _block(days, world_files, plan)
+    cfg = load_config(write_config(tmp_path / "c.toml", schedule={"forecast_leads_h": [18, 6]}))
+    rows = decision_rows(cfg, block, np.array([0.9, 0.95]), LEADS_H)
+    ok = rows["f_bar_min"].notna()
+    assert ok.sum() >= 4
+    r = rows[ok]
+    low = free_lift_from_gas_mass(r["m_gas_opt_kg"] + r["dm_lower_kg"], cfg.balloon)
+    up = free_lift_from_gas_mass(r["m_gas_opt_kg"] + r["dm_upper_kg"], cfg.balloon)
+    np.testing.assert_allclose(low, r["f_bar_min"], atol=1e-12)
+    np.testing.assert_allclose(up, r["f_bar_max"], atol=1e-12)
+    assert (r["dm_lower_eq24_kg"] < r["dm_lower_kg"]).all() and (r["dm_lower_kg"] <= 0).all()

@@ -13,9 +13,11 @@ import numpy as np
 from pipeline.constants import GAS_MOLAR_MASS_KG_MOL, M_AIR_KG_MOL
 
 DM_LOWER_NOTE = (
-    "dm_lower_kg follows Eq. 24 as printed: f_bar_min = (sigma - 1)(M_gas_opt + dM_lower)/M_gr, "
-    "i.e. divided by M_gr alone; it assumes the ballast can be dropped to make up for too "
-    "little gas"
+    "dm_lower_kg and dm_upper_kg are the gas-mass margins of the balloon P_hat was computed "
+    "for (M_gr + M_bal, Eq. 20 at f_bar_min and f_bar_max); dm_lower_eq24_kg is Eq. 24 as "
+    "printed, f_bar_min = (sigma - 1)(M_gas_opt + dM_lower)/M_gr, divided by M_gr alone "
+    "(it assumes the ballast can be dropped to make up for too little gas, a balloon P_hat "
+    "was not computed for)"
 )
 """The caveat that goes with every output of :func:`gas_mass_margins`."""
 
@@ -47,21 +49,25 @@ def free_lift_from_gas_mass(gas_mass, balloon) -> np.ndarray:
     return (sigma - 1.0) * np.asarray(gas_mass, dtype=float) / total_kg - 1.0
 
 
-def gas_mass_margins(f_bar_min, f_bar_max, m_gas_opt_kg, balloon) -> tuple[np.ndarray, np.ndarray]:
-    """Gas-mass errors (dM_upper >= 0, dM_lower <= 0) keeping P_hat >= p0, Eq. 24 as printed.
+def gas_mass_margins(f_bar_min, f_bar_max, m_gas_opt_kg, balloon) -> tuple[np.ndarray, ...]:
+    """Gas-mass errors keeping P_hat >= p0 (Eqs. 20, 24): (dM_upper >= 0, dM_lower <= 0,
+    dM_lower of Eq. 24 as printed).
 
     dM_upper = (1 + F_bar_max)(M_gr + M_bal)/(sigma - 1) - M_gas_opt;
-    dM_lower = (1 + F_bar_min) M_gr/(sigma - 1) - M_gas_opt (M_gr alone: the ballast is
-    assumed droppable, see :data:`DM_LOWER_NOTE`).
+    dM_lower = (1 + F_bar_min)(M_gr + M_bal)/(sigma - 1) - M_gas_opt: the margins of the
+    balloon P_hat was computed for (Eq. 20 at the free lifts where P_hat = p0);
+    dM_lower_eq24 = (1 + F_bar_min) M_gr/(sigma - 1) - M_gas_opt (Eq. 24 as printed, M_gr
+    alone: about 3-4 times more generous; see :data:`DM_LOWER_NOTE`).
 
     f_bar_min, f_bar_max: fractional free lifts where P_hat = p0 [-] (NaN: none);
-    m_gas_opt_kg: optimal gas mass [kg]. Returns (dm_upper_kg, dm_lower_kg), NaN where the
-    free lift is NaN.
+    m_gas_opt_kg: optimal gas mass [kg]. Returns (dm_upper_kg, dm_lower_kg,
+    dm_lower_eq24_kg), NaN where the free lift is NaN.
     """
     sigma = molar_mass_ratio(balloon.gas)
     m_opt = np.asarray(m_gas_opt_kg, dtype=float)
     dm_upper = gas_mass_kg(f_bar_max, balloon) - m_opt
-    dm_lower = (1.0 + np.asarray(f_bar_min, dtype=float)) * balloon.payload_mass_kg / (
+    dm_lower = gas_mass_kg(f_bar_min, balloon) - m_opt
+    dm_lower_eq24 = (1.0 + np.asarray(f_bar_min, dtype=float)) * balloon.payload_mass_kg / (
         sigma - 1.0
     ) - m_opt
-    return dm_upper, dm_lower
+    return dm_upper, dm_lower, dm_lower_eq24

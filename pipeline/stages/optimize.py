@@ -19,8 +19,10 @@ For every campaign day (or ``--day``) and every forecast lead:
    is the "actual" one (the analysis at launch time, time-interpolated) flown with that
    f_opt: its success against the zone (crossings between grid altitudes included) is
    ``actual_success``; P_opt and P_good(h) are those of the exact trajectory at f_opt;
-5. M_gas_opt (Eq. 20), the gas-mass margins (Eq. 24 as printed; the lower margin divides by
-   M_gr alone, which assumes the ballast can be dropped: see column ``dm_lower_basis``);
+5. M_gas_opt (Eq. 20) and the gas-mass margins of the balloon P_hat was computed for
+   (``dm_upper_kg``, ``dm_lower_kg``: Eq. 20 at f_bar_max, f_bar_min), Eq. 24 as printed
+   beside them (``dm_lower_eq24_kg``, divided by M_gr alone), and ``f_bar_*_at_limit`` where
+   P_hat is still >= p0 at the structural free-lift limit (the true bound lies beyond);
 6. the decision of Sec. IV against the lead's threshold from OUT/thresholds.csv
    (:func:`pipeline.stages.decide.launch_decision`).
 
@@ -518,7 +520,9 @@ def decision_rows(cfg, result: BlockResult, thresholds: np.ndarray, leads_h: np.
     n_days, n_leads = result.days.size, leads_h.size
     get = {k: result.arrays[k].reshape(-1) for k in result.arrays if result.arrays[k].ndim == 2}
     m_gas = gas_mass_kg(get["f_opt"], cfg.balloon)
-    dm_up, dm_low = gas_mass_margins(get["f_bar_min"], get["f_bar_max"], m_gas, cfg.balloon)
+    dm_up, dm_low, dm_eq24 = gas_mass_margins(
+        get["f_bar_min"], get["f_bar_max"], m_gas, cfg.balloon
+    )
     thr = np.tile(thresholds, n_days)
     launch_s = np.repeat(to_seconds(result.days), n_leads)
     issued_s = get["run_init_s"] + cfg.fetch.dissemination_delay_h * 3600.0
@@ -540,7 +544,7 @@ def decision_rows(cfg, result: BlockResult, thresholds: np.ndarray, leads_h: np.
         "usable": issued_s <= due_s,
         "run_init": iso_utc(get["run_init_s"]),
         "issued_at": iso_utc(issued_s),
-        "dm_lower_eq24_kg": dm_low,
+        "dm_lower_eq24_kg": dm_eq24,
         "f_bar_min_at_limit": get["f_bar_min_at_limit"],
         "f_bar_max_at_limit": get["f_bar_max_at_limit"],
         "altitude_best_m": get["altitude_best"],
