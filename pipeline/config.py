@@ -163,8 +163,10 @@ class Stats:
     min_count: int = 5
     """Fewer conditioning cases than this: an index is reported as undefined."""
     centre: Literal["prediction", "bias_corrected"] = "bias_corrected"
-    """Centre of P_good, f_opt and every dispersion ellipse: the raw prediction, or the
-    prediction shifted by the fitted mean error (DESIGN 4.2)."""
+    """Centre of P_good, f_opt, every dispersion ellipse, the campaign coverage and
+    verify-sounding: the raw prediction, or the prediction shifted by the fitted mean error
+    (DESIGN 4.2). The default is the one whose out-of-sample ellipse coverage is closer to
+    nominal on the default world (fit-stats writes both into error_stats.nc, ``centre_*``)."""
 
 
 @dataclass(frozen=True)

@@ -408,8 +408,9 @@ def test_velocity_errors_follow_eq1(world):
 def test_ellipses_from_the_fitted_statistics(world):
     """With error_stats.nc present, every forecast row has inside_ellipse, from the std of
     the requested lead's source (fc-66 vs fc-06: they differ two-fold) at that altitude, and
-    it is the Eq. (12) test ((e_east/std_east)^2 + (e_north/std_north)^2 <= k^2, zero-mean
-    ellipse centred on the prediction). The gust sounding leaves the 6 h ellipse."""
+    it is the Eq. (12) test (((e_east - mean)/std_east)^2 + ((e_north - mean)/std_north)^2
+    <= k^2: the default centre is the bias-corrected prediction, as P_good's). The gust
+    sounding leaves the 6 h ellipse."""
     stats = world["stats"]
     for source in ("fc-66", "fc-06"):
         st = stats.sel(source=source)
@@ -418,7 +419,10 @@ def test_ellipses_from_the_fitted_statistics(world):
             for col in ("std_east", "std_north"):
                 expected = st[col].interp(altitude=t["altitude_m"].to_numpy()).values
                 np.testing.assert_allclose(t[col], expected, atol=2e-6)
-            q = (t["e_east"] / t["std_east"]) ** 2 + (t["e_north"] / t["std_north"]) ** 2
+            z = t["altitude_m"].to_numpy()
+            m_e, m_n = (st[f"mean_{c}"].interp(altitude=z).values for c in ("east", "north"))
+            q = ((t["e_east"] - m_e) / t["std_east"]) ** 2
+            q += ((t["e_north"] - m_n) / t["std_north"]) ** 2
             decided = np.abs(q - K_9973**2) > 1e-3  # off the ellipse's rim
             assert (t["inside_ellipse"] == (q <= K_9973**2))[decided].all(), (source, stem)
             np.testing.assert_allclose(

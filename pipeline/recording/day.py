@@ -67,6 +67,8 @@ class DayData:
     decision, actual_success : the decisions.csv row of each lead (L,).
     stats_altitude_m (S,), std_east_m_s, std_north_m_s : the fitted error std of each lead's
         source (L, S). [m, m s-1]
+    mean_east_m_s, mean_north_m_s : the fitted mean errors (L, S), used as the ellipse centre
+        when ``bias_corrected`` ([stats] centre). [m s-1]
     zones : (lat_min, lat_max, lon_min, lon_max) rectangles [deg]; h1_m, h2_m [m]; p0.
     """
 
@@ -102,6 +104,9 @@ class DayData:
     std_east_m_s: np.ndarray
     std_north_m_s: np.ndarray
     synthetic: bool = False
+    mean_east_m_s: np.ndarray | None = None
+    mean_north_m_s: np.ndarray | None = None
+    bias_corrected: bool = False
 
     @property
     def lead_names(self) -> list[str]:
@@ -287,8 +292,20 @@ def ellipse_rings(data: DayData):
     alt_m = data.altitude_m[idx]
     std_e = np.stack([np.interp(alt_m, data.stats_altitude_m, s) for s in data.std_east_m_s])
     std_n = np.stack([np.interp(alt_m, data.stats_altitude_m, s) for s in data.std_north_m_s])
+    means = {}
+    if data.bias_corrected:  # the centre of P_good and f_opt ([stats] centre)
+        means = {
+            f"mean_{c}_m_s": np.stack([np.interp(alt_m, data.stats_altitude_m, m) for m in ms])
+            for c, ms in (("east", data.mean_east_m_s), ("north", data.mean_north_m_s))
+        }
     ell = dispersion_ellipse(
-        data.lat_pred_deg[:, idx], data.lon_pred_deg[:, idx], data.t_h_s[:, idx], std_e, std_n
+        data.lat_pred_deg[:, idx],
+        data.lon_pred_deg[:, idx],
+        data.t_h_s[:, idx],
+        std_e,
+        std_n,
+        bias_corrected=data.bias_corrected,
+        **means,
     )
     lat, lon = ellipse_polygon(ell)  # (L, S, n)
     outline = np.stack([lat, lon], axis=-1)

@@ -24,12 +24,23 @@ from pipeline.stats.calibration import (
     CALIBRATION_LEVELS,
     coverage_counts,
     coverage_cross_validated,
+    coverage_error,
 )
 from pipeline.stats.dispersion import PAPER_LEVEL, k_for_level
 from pipeline.stats.gaussian import fit_gaussian, normality_tests
 from pipeline.stats.velocity import velocity_errors
 
 ACTUAL = "actual"
+CENTRES = ("prediction", "bias_corrected")
+"""The ellipse centres of ``coverage`` (dimension ``centre``), in that order."""
+CORRECTED = CENTRES[1]
+CENTRE_DEFAULT_REASON = (
+    "The default is bias_corrected: on the default synthetic world its out-of-sample ellipse "
+    "coverage is closer to nominal (mean |coverage - nominal| 0.38 % against 0.51 % centred "
+    "on the prediction, forecast sources pooled over 19-21 km; 99.72 % against 99.44 % at "
+    "the paper's 99.73 %), and P_good, which integrates the fitted Gaussians, already uses "
+    "the mean."
+)
 SUMMARY_ALTITUDES_M = (5000.0, 10000.0, 15000.0, 20000.0, 25000.0)
 
 
@@ -161,7 +172,9 @@ def error_stats_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Data
         for b in (False, True)
     ]
     camp = np.isin(db.day, campaign_days(cfg)) & ~hist
-    cov_camp = coverage_counts(e_east[camp], e_north[camp], fit_e, fit_n)
+    cov_camp = coverage_counts(
+        e_east[camp], e_north[camp], fit_e, fit_n, bias_corrected=cfg.stats.centre == CORRECTED
+    )
 
     dsa, sa, sal = (
         ("day", "source", "altitude"),
@@ -231,7 +244,7 @@ def error_stats_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Data
         sal,
         "1",
         "fraction of actual positions on campaign days inside the ellipse fitted on history",
-        comment="ellipse centred on the prediction",
+        comment=f"ellipse centre: {cfg.stats.centre} ([stats] centre)",
     )
     data["coverage_campaign_n"] = _var(
         cov_camp.tested.astype(np.int32), sa, "1", "campaign days tested for coverage"
@@ -260,7 +273,7 @@ def error_stats_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Data
         ),
         "centre": (
             "centre",
-            np.array(["prediction", "bias_corrected"], dtype=object),
+            np.array(CENTRES, dtype=object),
             {"long_name": "ellipse centre: the prediction (paper) or prediction + mean error"},
         ),
         "is_history": ("day", hist, {"long_name": "day used to fit the statistics"}),
@@ -280,8 +293,33 @@ def error_stats_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Data
         "calibration": f"k-fold by {CALIBRATION_FOLDS} contiguous blocks of history days",
         "normality_pvalues": "lilliefors_p_* (Dallal-Wilkinson), anderson_p_* "
         "(D'Agostino-Stephens)",
+        **centre_attrs(cfg, db, np.stack([c.fraction for c in cv]), cv[0].tested),
     }
     return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def centre_attrs(cfg, db: TrajectoryDB, fraction, tested) -> dict:
+    """The ellipse centre in use and why: the out-of-sample coverage error of both centres.
+
+    fraction (centre, source, altitude, level) as ``coverage``; pooled over the forecast
+    sources and [h1, h2] (:func:`pipeline.stats.calibration.coverage_error`).
+    """
+    t = cfg.target
+    band = (db.altitude_m >= t.altitude_min_m) & (db.altitude_m <= t.altitude_max_m)
+    fc = np.array([s.startswith("fc-") for s in db.predicted])
+    err = coverage_error(fraction[:, fc], tested[fc], CALIBRATION_LEVELS, band)
+    text = ", ".join(f"{c} {e:.2%}" for c, e in zip(CENTRES, err, strict=True))
+    better = CENTRES[int(np.nanargmin(err))] if np.isfinite(err).any() else "undetermined"
+    levels = ", ".join(f"{p:.2%}" for p in CALIBRATION_LEVELS)
+    return {
+        "centre": cfg.stats.centre,
+        "centre_coverage_error_prediction": float(err[0]),
+        "centre_coverage_error_bias_corrected": float(err[1]),
+        "centre_reason": f"[stats] centre = {cfg.stats.centre} (P_good, f_opt, every ellipse, "
+        f"coverage and verification). {CENTRE_DEFAULT_REASON} On these data, mean "
+        f"|out-of-sample coverage - nominal| over {levels}, "
+        f"forecast sources pooled over [h1, h2]: {text}; closer to nominal: {better}.",
+    }
 
 
 def summary_altitudes(altitude_m: np.ndarray) -> list[int]:
@@ -320,7 +358,10 @@ def summary_text(cfg, ds: xr.Dataset) -> str:
         f"ellipse coverage, pooled over {alt[band][0]:.0f}-{alt[band][-1]:.0f} m "
         f"({ds.attrs['calibration']}; nominal {', '.join(f'{p:.2%}' for p in lv)});"
     )
-    lines.append(f"bias-corr and campaign at {PAPER_LEVEL:.2%}; n = (day, altitude) pairs tested")
+    lines.append(
+        f"bias-corr and campaign at {PAPER_LEVEL:.2%} (campaign: the configured centre); "
+        "n = (day, altitude) pairs tested"
+    )
     lines.append(
         f"{'source':<10}"
         + "".join(f"{f'cv {p:.2%}':>12}" for p in lv)
@@ -341,6 +382,12 @@ def summary_text(cfg, ds: xr.Dataset) -> str:
             + "".join(f"{v:>12.2%}" for v in cv)
             + f"{bc[i_paper]:>14.2%}{cp[i_paper]:>10.2%}{n_cv:>7d}{n_cp:>7d}"
         )
+    a = ds.attrs
+    lines.append(
+        f"ellipse centre: {a['centre']} (campaign column; mean |coverage - nominal| of the "
+        f"forecasts in [h1, h2]: prediction {a['centre_coverage_error_prediction']:.2%}, "
+        f"bias_corrected {a['centre_coverage_error_bias_corrected']:.2%})"
+    )
     return "\n".join(lines)
 
 

@@ -281,7 +281,8 @@ def _truthy(value) -> bool:
 
 
 def read_error_stats(cfg, leads_h: np.ndarray, altitude_m: np.ndarray):
-    """(mean_east, std_east, mean_north, std_north) (L, A) of sources fc-LL, and synthetic."""
+    """(mean_east, std_east, mean_north, std_north) (L, A) of sources fc-LL (the means zero
+    when ``[stats] centre = "prediction"``), whether synthetic, and fit-stats' centre reason."""
     path = _need(cfg.out_dir / ERROR_STATS_NAME, "fit-stats")
     try:
         ds = xr.open_dataset(path, engine="netcdf4")
@@ -306,7 +307,10 @@ def read_error_stats(cfg, leads_h: np.ndarray, altitude_m: np.ndarray):
             for v in STAT_NAMES
         )
         synthetic = _truthy(ds.attrs.get("synthetic", 0)) or bool(cfg.data.synthetic)
-    return stats, synthetic
+        reason = str(ds.attrs.get("centre_reason", ""))
+    if cfg.stats.centre == "prediction":  # P_good centred on the raw prediction
+        stats = (np.zeros_like(stats[0]), stats[1], np.zeros_like(stats[2]), stats[3])
+    return stats, synthetic, reason
 
 
 def read_thresholds(cfg, leads_h: np.ndarray) -> np.ndarray:
@@ -726,7 +730,7 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
     t0 = time.monotonic()
     leads = np.array(sorted(cfg.schedule.forecast_leads_h, reverse=True), dtype=np.int64)
     alt = altitude_grid(cfg.stats, cfg.site.altitude_m)
-    stats, synthetic = read_error_stats(cfg, leads, alt)
+    stats, synthetic, centre_reason = read_error_stats(cfg, leads, alt)
     thresholds = read_thresholds(cfg, leads)
     plan = make_plan(cfg, alt, leads, stats)
     camp, hist = _select_days(cfg, day)
@@ -741,6 +745,7 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
         )
     rows = decision_rows(cfg, campaign, thresholds, leads)
     ds = optimize_dataset(cfg, plan, campaign, synthetic)
+    ds.attrs.update({"centre": cfg.stats.centre, "centre_reason": centre_reason})
     if day is not None:
         rows = _merge_csv(old, rows)
         ds = _merge_nc(out / OPTIMIZE_NAME, ds)

@@ -135,6 +135,9 @@ def day_data(
         stats_altitude_m=s["altitude"].values.astype(np.float64),
         std_east_m_s=s["std_east"].to_numpy(),
         std_north_m_s=s["std_north"].to_numpy(),
+        mean_east_m_s=s["mean_east"].to_numpy(),
+        mean_north_m_s=s["mean_north"].to_numpy(),
+        bias_corrected=cfg.stats.centre == "bias_corrected",
         synthetic=_synthetic(cfg, opt, stats),
         **col,
     )

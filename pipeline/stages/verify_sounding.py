@@ -252,9 +252,15 @@ class Verification:
 
 
 def verify(
-    sounding: Sounding, source: WindSource, altitudes_m: np.ndarray, stats: ErrorStats | None
+    sounding: Sounding,
+    source: WindSource,
+    altitudes_m: np.ndarray,
+    stats: ErrorStats | None,
+    bias_corrected: bool = False,
 ) -> Verification:
-    """Predict along the sounding's own altitude-time profile and compare (Eqs. 1, 12)."""
+    """Predict along the sounding's own altitude-time profile and compare (Eqs. 1, 12); the
+    ellipses are centred on the prediction shifted by the fitted mean error when
+    ``bias_corrected`` ([stats] centre), as P_good is."""
     tr = sounding.track
     lat_p, lon_p = predict_track(source.field, tr, run=source.run)
     t_s = _seconds(tr.time) - _seconds(tr.time[:1])
@@ -288,8 +294,18 @@ def verify(
     ellipses = None
     inside = pd.Series([pd.NA] * len(z), dtype="boolean")
     if stats is not None:
-        _, std_e, _, std_n = stats.at(z)  # ellipses centred on the prediction (no bias shift)
-        ellipses = dispersion_ellipse(lat_pred, lon_pred, t_h, std_e, std_n, level=PAPER_LEVEL)
+        mean_e, std_e, mean_n, std_n = stats.at(z)
+        ellipses = dispersion_ellipse(
+            lat_pred,
+            lon_pred,
+            t_h,
+            std_e,
+            std_n,
+            level=PAPER_LEVEL,
+            mean_east_m_s=mean_e,
+            mean_north_m_s=mean_n,
+            bias_corrected=bias_corrected,
+        )
         have = np.isfinite(std_e) & np.isfinite(std_n) & np.isfinite(lat_pred)
         inside = pd.Series(inside_ellipse(lat_obs, lon_obs, ellipses), dtype="boolean")
         inside[~have] = pd.NA
@@ -410,7 +426,7 @@ def run(cfg, rep, sounding=None, wind: str = "forecast", lead: int | None = None
             continue
         if not results:  # the statistics once, after the first good sounding
             stats = load_error_stats(out / "error_stats.nc", stats_source, rep)
-        result = verify(s, source, altitudes_m, stats)
+        result = verify(s, source, altitudes_m, stats, cfg.stats.centre == "bias_corrected")
         results.append(result)
         csv = write_csv_atomic(result.table, out / "verify" / f"{s.stem}.csv", float_format="%.6f")
         rep.wrote(csv)

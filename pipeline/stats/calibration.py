@@ -114,3 +114,19 @@ def coverage_cross_validated(
         inside += part.inside
         tested += part.tested
     return Coverage(inside=inside, tested=tested)
+
+
+def coverage_error(fraction, tested, levels, altitude_mask) -> np.ndarray:
+    """Mean |pooled coverage - nominal level| per leading entry (e.g. per ellipse centre).
+
+    fraction (..., source, altitude, level): coverage; tested (source, altitude): cases;
+    levels (level,): nominal probabilities; altitude_mask (altitude,): the altitudes pooled.
+    Coverage is pooled over sources and the masked altitudes (weighted by the cases), then
+    the absolute deviation from each nominal level is averaged. Returns (...) [-].
+    """
+    frac = np.asarray(fraction, dtype=np.float64)[..., altitude_mask, :]
+    n = np.asarray(tested, dtype=np.float64)[:, altitude_mask]
+    hits = np.nansum(frac * n[..., None], axis=(-3, -2))
+    total = n.sum()
+    pooled = hits / total if total else np.full(hits.shape, np.nan)
+    return np.mean(np.abs(pooled - np.asarray(levels, dtype=np.float64)), axis=-1)
