@@ -7,45 +7,13 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
-import importlib
 import sys
 import time
 from pathlib import Path
 
 from pipeline.errors import InputError
 from pipeline.report import Reporter
-
-# command -> (module, help). Every module has ``run(cfg, rep, **options) -> list[Path]``,
-# except `inspect` and `hotair` which take file paths (see their modules).
-STAGES: dict[str, tuple[str, str]] = {
-    "synth": ("pipeline.stages.synth", "write the synthetic world where [data] points"),
-    "build-db": ("pipeline.stages.build_db", "ascent trajectories of every source and day"),
-    "fit-stats": ("pipeline.stages.fit_stats", "Gaussian statistics of the velocity errors"),
-    "indices": ("pipeline.stages.indices", "reliability indices I1, I2 and thresholds"),
-    "optimize": ("pipeline.stages.optimize", "optimal free lift per campaign day and lead"),
-    "decide": ("pipeline.stages.decide", "launch decisions and the post-flight table"),
-    "record": ("pipeline.stages.record", "rerun recordings of the results"),
-    "nightly": ("pipeline.stages.nightly", "bring everything up to date for one day"),
-    "run": ("pipeline.stages.run_all", "every stage, in order"),
-    "verify-sounding": ("pipeline.stages.verify_sounding", "predictions against a real ascent"),
-    "hotair": ("pipeline.hotair.command", "hot-air balloon optimal trajectory planner"),
-    "inspect": ("pipeline.io.inspect", "what the readers make of each file"),
-}
-
-
-class NotBuiltError(Exception):
-    """A stage whose module does not exist yet."""
-
-
-def load_stage(command: str):
-    """Import the module of ``command``; NotBuiltError if it is not part of this build."""
-    module = STAGES[command][0]
-    try:
-        return importlib.import_module(module)
-    except ModuleNotFoundError as err:
-        if err.name and module.startswith(err.name):
-            raise NotBuiltError(f"{command}: this stage is not built yet ({module})") from None
-        raise
+from pipeline.stages.registry import STAGES, load_stage
 
 
 def _day(text: str) -> dt.date:
@@ -140,9 +108,6 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    except NotBuiltError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from pipeline.cli import STAGES, build_parser
+from pipeline.cli import build_parser
+from pipeline.stages.registry import STAGES, load_stage
 
 CONTRACT = {
     "synth",
@@ -41,3 +42,11 @@ def test_usage_errors_exit_2_one_line(cli):
     proc = cli("optimize", "--config", "c.toml", "--day", "20-01-2007")
     assert "expected a date YYYY-MM-DD" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_every_registered_command_has_its_entry_point():
+    """Each module of the registry imports and has the entry point the CLI calls."""
+    for command in STAGES:
+        module = load_stage(command)
+        assert callable(module.run), command
+    assert callable(load_stage("synth").ensure_world)

@@ -114,19 +114,9 @@ def test_brier_and_reliability_by_hand():
     assert reliability_table([1.0], [1])["n"][-1] == 1  # p = 1 falls in the last bin
 
 
-SMALL_WORLD = ROOT / "tests" / "data" / "small_world.toml"
-
-
 @pytest.mark.slow
 def test_end_to_end_optimize_and_decide(tmp_path: Path):
-    """optimize and decide through the CLI on a small world (needs the earlier stages)."""
-    from pipeline.cli import STAGES, NotBuiltError, load_stage
-
-    try:
-        for name in ("synth", "build-db", "fit-stats", "indices", "optimize", "decide"):
-            load_stage(name)
-    except NotBuiltError as err:
-        pytest.skip(str(err))
+    """optimize and decide through the CLI on a small world (the earlier stages too)."""
     cfg_text = (ROOT / "configs" / "default.toml").read_text()
     cfg_text = cfg_text.replace('"../data/default/', f'"{tmp_path}/data/')
     cfg_text = cfg_text.replace('dir = "../out"', f'dir = "{tmp_path}/out"')
@@ -139,7 +129,6 @@ def test_end_to_end_optimize_and_decide(tmp_path: Path):
         cfg_text = _set(cfg_text, key, value)
     cfg = tmp_path / "small.toml"
     cfg.write_text(cfg_text + "\n")
-    assert STAGES
     for stage in ("synth", "build-db", "fit-stats", "indices", "optimize", "decide"):
         res = run_cli(stage, "--config", str(cfg))
         assert res.returncode == 0, f"{stage}: {res.stderr[-2000:]}"

@@ -1,13 +1,12 @@
 """`nightly`: the default day, the output lock, idempotence and interruption (issue 7).
 
 Unit tests of the lock and the default day run alone; the end-to-end tests run the real
-command on the tiny world (configs/tiny.toml) and are skipped until it and every stage exist.
+command on the tiny world (configs/tiny.toml).
 """
 
 from __future__ import annotations
 
 import datetime as dt
-import importlib.util
 import json
 import os
 import signal
@@ -33,7 +32,6 @@ from tests.conftest import config_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "configs" / "tiny.toml"
-STAGE_MODULES = ("synth", "build_db", "fit_stats", "indices", "optimize", "decide", "record")
 STEPS = ("build-db", "fit-stats", "indices", "optimize", "decide", "record")
 CONFIG = config_toml(data={"analysis": "a_*.nc", "forecast": "f_*.nc"})
 
@@ -149,17 +147,6 @@ def test_temporaries_of_a_killed_run_are_removed(tmp_path):
 # ------------------------------------------------------------------------------ end to end
 
 
-def pipeline_ready() -> str | None:
-    """Why the end-to-end tests cannot run yet, or None."""
-    if not TINY.exists():
-        return f"{TINY} not written yet"
-    missing = [m for m in STAGE_MODULES if importlib.util.find_spec(f"pipeline.stages.{m}") is None]
-    return f"stages not built yet: {missing}" if missing else None
-
-
-needs_pipeline = pytest.mark.skipif(pipeline_ready() is not None, reason=str(pipeline_ready()))
-
-
 def nightly_cmd(out: Path) -> list[str]:
     return [sys.executable, "-m", "pipeline", "nightly", "--config", str(TINY), "--out", str(out)]
 
@@ -218,7 +205,6 @@ def reference(tmp_path_factory):
     return out, done
 
 
-@needs_pipeline
 @pytest.mark.slow
 def test_nightly_writes_the_day_and_summary(reference):
     out, done = reference
@@ -248,7 +234,6 @@ def test_nightly_writes_the_day_and_summary(reference):
     assert (out / LOCK_NAME).read_text() == ""
 
 
-@needs_pipeline
 @pytest.mark.slow
 def test_nightly_twice_is_identical(reference, tmp_path):
     out, _ = reference
@@ -283,7 +268,6 @@ def start_paused(out: Path, step: str) -> subprocess.Popen:
     raise AssertionError(f"nightly ended (rc {proc.returncode}) before pausing at {step}")
 
 
-@needs_pipeline
 @pytest.mark.slow
 def test_killed_at_every_step_then_completes(reference, tmp_path):
     """kill -9 as each step starts (after the earlier ones finished), and inside two steps."""
@@ -312,7 +296,6 @@ def test_killed_at_every_step_then_completes(reference, tmp_path):
     assert_same_results(out_ref, out)
 
 
-@needs_pipeline
 @pytest.mark.slow
 def test_concurrent_nightly_waits_or_stops(reference, tmp_path):
     out_ref, _ = reference

@@ -11,11 +11,10 @@ import pandas as pd
 import pytest
 from rerun.chunk import RrdReader
 
-from pipeline.cli import NotBuiltError
 from pipeline.report import Reporter
 from pipeline.stages import run_all
 from pipeline.stages.run_all import standard_steps
-from tests.test_nightly import TINY, needs_pipeline
+from tests.test_nightly import TINY
 from tests.test_recording import verify_recordings
 
 ROOT = TINY.parents[1]
@@ -31,19 +30,6 @@ def test_steps_in_design_order():
         "decide",
         "record",
     ]
-
-
-def test_names_every_stage_not_built(monkeypatch):
-    built = {"synth", "build-db", "fit-stats"}
-
-    def fake_load(command):
-        if command not in built:
-            raise NotBuiltError(command)
-        return object()
-
-    monkeypatch.setattr(run_all, "load_stage", fake_load)
-    with pytest.raises(NotBuiltError, match="indices, optimize, decide, record"):
-        run_all.run_steps(None, Reporter(-1), standard_steps(), "run")
 
 
 def test_steps_run_in_order_with_timings(monkeypatch):
@@ -68,7 +54,6 @@ def test_steps_run_in_order_with_timings(monkeypatch):
     assert list(timings) == [s.name for s in standard_steps()]
 
 
-@needs_pipeline
 @pytest.mark.slow
 def test_run_on_the_tiny_world(tmp_path):
     out = tmp_path / "out"

@@ -14,7 +14,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.cli import NotBuiltError, load_stage
 from pipeline.io.manifest import read_manifest, update_manifest
 from pipeline.outputs import (
     CAMPAIGN_NAME,
@@ -26,6 +25,7 @@ from pipeline.outputs import (
     THRESHOLDS_NAME,
     TRAJECTORIES_NAME,
 )
+from pipeline.stages.registry import load_stage
 
 PAUSE_ENV = "BALLOON_PIPELINE_PAUSE_AT"
 """Test hook: ``run``/``nightly`` stop (sleep until killed) as the named step starts."""
@@ -67,19 +67,6 @@ def standard_steps(day=None) -> list[Step]:
     ]
 
 
-def load_steps(steps: list[Step], what: str) -> list:
-    """The module of each step; NotBuiltError naming every stage that is not built yet."""
-    modules, missing = [], []
-    for step in steps:
-        try:
-            modules.append(load_stage(step.command))
-        except NotBuiltError:
-            missing.append(step.command)
-    if missing:
-        raise NotBuiltError(f"{what}: these stages are not built yet: {', '.join(missing)}")
-    return modules
-
-
 def pause_if_asked(name: str, rep) -> None:
     """The kill-point hook of the tests: sleep forever when PAUSE_ENV names this step."""
     if os.environ.get(PAUSE_ENV) == name:
@@ -94,7 +81,7 @@ def run_steps(
 ) -> dict[str, float]:
     """Run ``steps`` in order, announcing each as step ``first``... of ``total``; return the
     wall time of each. [s]"""
-    modules = load_steps(steps, what)
+    modules = [load_stage(step.command) for step in steps]
     timings = {}
     total = len(steps) if total is None else total
     for i, (step, module) in enumerate(zip(steps, modules, strict=True), first):
