@@ -1,4 +1,5 @@
-"""Launch days of the history and of the campaign, and the altitude grid (DESIGN 4.2)."""
+"""Launch days of the history and of the campaign, the altitude grid and the reference ascent
+of a config (DESIGN 4.2)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import datetime as dt
 import numpy as np
 
 from pipeline.config import Config, Schedule, Stats
+from pipeline.errors import ConfigError
 
 
 def _dates(start: dt.date, end: dt.date) -> list[dt.date]:
@@ -48,3 +50,14 @@ def source_names(schedule: Schedule) -> list[str]:
     """Trajectory sources in database order: "sounding", "fc-66" ... "fc-06", "actual"."""
     leads = sorted(schedule.forecast_leads_h, reverse=True)
     return ["sounding", *[f"fc-{lead:02d}" for lead in leads], "actual"]
+
+
+def reference_ascent(cfg: Config, altitude_m: np.ndarray):
+    """The reference ascent of ``cfg.balloon`` on ``altitude_m`` from the site
+    (:func:`pipeline.balloon.ascent.reference_profile`); ConfigError if it cannot rise."""
+    from pipeline.balloon.ascent import reference_profile
+
+    try:
+        return reference_profile(cfg.balloon, altitude_m, cfg.site.altitude_m)
+    except ValueError as err:
+        raise ConfigError(f"{cfg.path}: balloon: {err}") from None

@@ -21,7 +21,6 @@ from pipeline.balloon.ascent import (
     thermal_ascent,
 )
 from pipeline.config import load_config
-from pipeline.errors import ConfigError
 from pipeline.report import Reporter
 from pipeline.stages import build_db
 from tests.conftest import TEST_BALLOON
@@ -200,8 +199,8 @@ def test_thermal_reference_profile_on_the_grid(thermal):
     assert np.isfinite(site.t_h_s[0]) and site.t_h_s[0] < prof.t_h_s[grid == 1250.0][0]
 
 
-def test_thermal_without_lift_is_a_config_error():
-    with pytest.raises(ConfigError, match="free lift -0.1 does not lift"):
+def test_thermal_without_lift_is_a_value_error():
+    with pytest.raises(ValueError, match="free lift -0.1 does not lift"):
         thermal_ascent(BALLOON, 5000.0, free_lift=-0.1)
 
 

@@ -23,6 +23,7 @@ from pipeline.errors import InputError
 from pipeline.io.readers import open_analysis, open_forecast
 from pipeline.report import Reporter
 from pipeline.stages import synth
+from pipeline.stages.synth import world_parameters
 from tests.conftest import ROOT, config_toml, run_cli
 
 LEVEL_250 = 25_000.0
@@ -91,7 +92,7 @@ def forecast(cfg):
 
 @pytest.fixture(scope="module")
 def stats(cfg, analysis, forecast):
-    return S.world_statistics(analysis, forecast, cfg)
+    return S.world_statistics(analysis, forecast, world_parameters(cfg))
 
 
 # ----------------------------------------------------------------------------- acceptance
@@ -160,9 +161,9 @@ def test_same_seed_identical_files(world_dir, tmp_path):
 
 def test_other_seed_other_world(cfg):
     other = dataclasses.replace(cfg, synthetic=dataclasses.replace(cfg.synthetic, seed=8))
-    times = S.world_spec(cfg).analysis_times[:3]
-    a = S.World(cfg).truth(times)["u"]
-    b = S.World(other).truth(times)["u"]
+    times = S.world_spec(world_parameters(cfg)).analysis_times[:3]
+    a = S.World(world_parameters(cfg)).truth(times)["u"]
+    b = S.World(world_parameters(other)).truth(times)["u"]
     assert np.abs(a - b).max() > 1.0
 
 
@@ -191,7 +192,7 @@ def test_winter_temperatures_with_day_to_day_variability(analysis, cfg):
 
 def test_winds_are_geostrophic_and_temperature_follows_thermal_wind(cfg):
     """u = -(1/f) dPhi/dy, v = (1/f) dPhi/dx on the grid (centred differences, one time)."""
-    world = S.World(cfg)
+    world = S.World(world_parameters(cfg))
     f = world.truth(world.spec.analysis_times[:1])
     ny, nx = world.spec.lat.size, world.spec.lon.size
     zg = f["zg"][0].reshape(-1, ny, nx) * G0_M_S2
@@ -232,7 +233,7 @@ def test_autoregressive_series_variance_and_autocorrelation():
 
 
 def test_files_read_back_with_expected_layout(analysis, forecast, cfg):
-    spec = S.world_spec(cfg)
+    spec = S.world_spec(world_parameters(cfg))
     for ds in (analysis, forecast):
         assert ds.attrs["synthetic"] == 1
         assert "SYNTHETIC" in ds.attrs["title"]
@@ -324,7 +325,7 @@ def test_default_config_world_layout():
     """configs/default.toml: Arbatax, >= 16 levels to 20 hPa, +-4 degrees, every lead daily."""
     cfg = load_config(ROOT / "configs" / "default.toml")
     assert cfg.data.synthetic
-    spec = S.world_spec(cfg)
+    spec = S.world_spec(world_parameters(cfg))
     assert spec.level_pa.size >= 16 and spec.level_pa.min() <= 3_000.0
     assert spec.lat[0] <= cfg.site.lat - 4.0 and spec.lat[-1] >= cfg.site.lat + 4.0
     assert spec.lon[0] <= cfg.site.lon - 4.0 and spec.lon[-1] >= cfg.site.lon + 4.0

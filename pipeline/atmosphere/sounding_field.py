@@ -13,17 +13,18 @@ import numpy as np
 from pipeline.atmosphere.wind_field import FieldSample
 from pipeline.constants import R_DRY_AIR_J_KG_K
 from pipeline.errors import DataError
-from pipeline.io.soundings import Profile
 
 
 class ProfileField:
-    """Horizontally uniform, time-constant field from a :class:`~pipeline.io.soundings.Profile`.
+    """Horizontally uniform, time-constant field from a profile: any object with arrays
+    ``altitude_m``, ``u``, ``v``, ``temperature_k``, ``pressure_pa`` (the readers'
+    :class:`~pipeline.io.soundings.Profile`).
 
     Linear in altitude (pressure log-linear); below the lowest level the lowest level's values;
     above the top level ``inside`` is False and the values are NaN.
     """
 
-    def __init__(self, profile: Profile):
+    def __init__(self, profile):
         z = np.asarray(profile.altitude_m, dtype=np.float64)
         if z.ndim != 1 or len(z) < 2 or np.any(np.diff(z) <= 0):
             raise DataError(

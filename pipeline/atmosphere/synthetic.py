@@ -46,14 +46,13 @@ from __future__ import annotations
 import dataclasses
 import datetime as dt
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import xarray as xr
 from scipy.signal import lfilter
 
-from pipeline.config import Config, Synthetic
 from pipeline.constants import G0_M_S2, R_DRY_AIR_J_KG_K, R_EARTH_M
-from pipeline.days import all_days
 
 OMEGA_EARTH_RAD_S = 7.2921159e-5
 """Earth's rotation rate [rad s-1] (IERS)."""
@@ -180,7 +179,7 @@ def airmass_profile(x) -> np.ndarray:
     return sum(amp * np.exp(-(((x - x0) / w) ** 2)) for x0, w, amp in AIRMASS_PROFILE)
 
 
-def background_jet_m_s(x, day_of_year, sy: Synthetic) -> tuple[np.ndarray, np.ndarray]:
+def background_jet_m_s(x, day_of_year, sy) -> tuple[np.ndarray, np.ndarray]:
     """Background zonal wind U0 [m s-1] and dU0/dx at x (levels) and day of year: (days, levels)."""
     x = np.asarray(x, dtype=np.float64)[None, :]
     doy = np.asarray(day_of_year, dtype=np.float64)[:, None]
@@ -243,10 +242,28 @@ def error_std_m_s(steps_h, leads_h, values_m_s) -> np.ndarray:
     return np.interp(np.asarray(steps_h, dtype=np.float64), h, v)
 
 
-def configured_errors_m_s(cfg: Config) -> dict[int, float]:
+@dataclass(frozen=True)
+class WorldParameters:
+    """What a world is made from (the stage builds it from the config: `synth`).
+
+    synthetic: the generating parameters (the fields of the config's ``[synthetic]``);
+    site_name, site_lat, site_lon [deg]; sounding_lead_h, forecast_leads_h [h]; days: the
+    launch datetimes the world must serve (datetime64[ns], sorted).
+    """
+
+    synthetic: Any
+    site_name: str
+    site_lat: float
+    site_lon: float
+    sounding_lead_h: int
+    forecast_leads_h: tuple[int, ...]
+    days: np.ndarray
+
+
+def configured_errors_m_s(params: WorldParameters) -> dict[int, float]:
     """The 250 hPa vector-wind error std per configured lead [h -> m s-1]."""
-    leads = cfg.schedule.forecast_leads_h
-    values = error_std_m_s(leads, leads, cfg.synthetic.forecast_error_jet_m_s)
+    leads = params.forecast_leads_h
+    values = error_std_m_s(leads, leads, params.synthetic.forecast_error_jet_m_s)
     return {int(h): float(v) for h, v in zip(leads, values, strict=True)}
 
 
@@ -278,13 +295,13 @@ def _grid_axis(center: float, half_width: float, step: float) -> np.ndarray:
     return np.round(lo + step * np.arange(n), 6)
 
 
-def world_spec(cfg: Config) -> WorldSpec:
-    """Grid, levels and the times actually needed by every history and campaign day."""
-    sy, sc = cfg.synthetic, cfg.schedule
-    days = all_days(cfg)
+def world_spec(params: WorldParameters) -> WorldSpec:
+    """Grid, levels and the times actually needed by every launch day of ``params``."""
+    sy = params.synthetic
+    days = params.days
     # analyses: from the sounding hour to the end of the ascent, on multiples of the step
     a_step = sy.analysis_step_h
-    start = days - _hours(sc.sounding_lead_h)
+    start = days - _hours(params.sounding_lead_h)
     end = days + _hours(sy.ascent_window_h)
     hour = np.timedelta64(1, "h")
     h0 = np.floor(_hours_since_epoch(start) / a_step).astype(np.int64) * a_step
@@ -297,7 +314,7 @@ def world_spec(cfg: Config) -> WorldSpec:
     init_hours = np.array(sorted(sy.forecast_inits_utc))
     inits, steps = [], []
     f_step = sy.forecast_step_h
-    for lead in sc.forecast_leads_h:
+    for lead in params.forecast_leads_h:
         target = days - _hours(lead)
         day0 = target.astype("datetime64[D]")
         hod = (target - day0) // hour
@@ -315,14 +332,14 @@ def world_spec(cfg: Config) -> WorldSpec:
     forecast_inits = np.unique(np.concatenate(inits)).astype("datetime64[ns]")
     forecast_steps = np.unique(np.concatenate(steps)).astype(np.int64)
     return WorldSpec(
-        lat=_grid_axis(cfg.site.lat, sy.half_width_deg, sy.grid_step_deg),
-        lon=_grid_axis(cfg.site.lon, sy.half_width_deg, sy.grid_step_deg),
+        lat=_grid_axis(params.site_lat, sy.half_width_deg, sy.grid_step_deg),
+        lon=_grid_axis(params.site_lon, sy.half_width_deg, sy.grid_step_deg),
         level_pa=np.array(sy.levels_hpa, dtype=np.float64) * 100.0,
         analysis_times=analysis_times,
         forecast_inits=forecast_inits,
         forecast_steps_h=forecast_steps,
-        site_lat=cfg.site.lat,
-        site_lon=cfg.site.lon,
+        site_lat=params.site_lat,
+        site_lon=params.site_lon,
     )
 
 
@@ -383,10 +400,10 @@ def _hours_since_epoch(times) -> np.ndarray:
 class World:
     """The truth atmosphere and its forecasts; fields are evaluated only at requested times."""
 
-    def __init__(self, cfg: Config, spec: WorldSpec | None = None):
-        self.cfg = cfg
-        self.sy = sy = cfg.synthetic
-        self.spec = spec = spec if spec is not None else world_spec(cfg)
+    def __init__(self, params: WorldParameters, spec: WorldSpec | None = None):
+        self.params = params
+        self.sy = sy = params.synthetic
+        self.spec = spec = spec if spec is not None else world_spec(params)
         self.f0 = coriolis_s(spec.site_lat)
         lon2, lat2 = np.meshgrid(spec.lon, spec.lat)
         self.y_m = (R_EARTH_M * np.deg2rad(lat2 - spec.site_lat)).ravel()
@@ -421,7 +438,7 @@ class World:
         self.a_err_shared = autoregressive_series(
             _rng(seed, 14), (n, ERROR.n_modes + 1), sy.forecast_error_decorrelation_h, 2
         )
-        self.leads_h = tuple(cfg.schedule.forecast_leads_h)
+        self.leads_h = tuple(params.forecast_leads_h)
 
     # -- truth
 
@@ -572,7 +589,7 @@ class World:
 
     def attrs(self, kind: str) -> dict:
         """Global attributes: the loud synthetic label and every generating parameter."""
-        return world_attrs(self.cfg, kind)
+        return world_attrs(self.params, kind)
 
 
 _VAR_ATTRS = {
@@ -597,9 +614,9 @@ def _attr_value(v):
     return v
 
 
-def world_attrs(cfg: Config, kind: str) -> dict:
+def world_attrs(params: WorldParameters, kind: str) -> dict:
     """Global attributes of a synthetic file: label, title, comment, generating parameters."""
-    sy = cfg.synthetic
+    sy = params.synthetic
     attrs = {
         "synthetic": 1,
         "title": f"SYNTHETIC {kind} - balloon-pipeline synthetic world (not real data)",
@@ -611,18 +628,18 @@ def world_attrs(cfg: Config, kind: str) -> dict:
         ),
         "source": "balloon-pipeline synth",
         "synthetic_kind": kind,
-        "synthetic_site": f"{cfg.site.name} ({cfg.site.lat} N, {cfg.site.lon} E)",
+        "synthetic_site": f"{params.site_name} ({params.site_lat} N, {params.site_lon} E)",
         "synthetic_error_model": (
             "E(I,V) = sigma(V-I) [sqrt(phi) S(V) + sqrt(1-phi) P_I(V)]; sigma = 250 hPa "
             "vector-wind error std, S shared by all runs valid at V, P_I per run"
         ),
     }
-    for f in dataclasses.fields(Synthetic):
+    for f in dataclasses.fields(sy):
         attrs[f"synthetic_{f.name}"] = _attr_value(getattr(sy, f.name))
     # the error std actually used per lead (the configured list, or the default curve)
-    attrs["synthetic_forecast_leads_h"] = np.array(cfg.schedule.forecast_leads_h, dtype=np.int64)
+    attrs["synthetic_forecast_leads_h"] = np.array(params.forecast_leads_h, dtype=np.int64)
     attrs["synthetic_forecast_error_jet_m_s"] = np.array(
-        list(configured_errors_m_s(cfg).values()), dtype=np.float64
+        list(configured_errors_m_s(params).values()), dtype=np.float64
     )
     for name in (
         "T_SEA_LEVEL_K",
@@ -655,7 +672,7 @@ def _vector_std(du: np.ndarray, dv: np.ndarray) -> float:
 
 
 def world_statistics(
-    analysis: xr.Dataset, forecast: xr.Dataset, cfg: Config, level_pa: float = 25_000.0
+    analysis: xr.Dataset, forecast: xr.Dataset, params: WorldParameters, level_pa: float = 25_000.0
 ) -> dict:
     """The world's statistics at one level (default 250 hPa) against the figures of issue 3.
 
@@ -668,9 +685,9 @@ def world_statistics(
     """
     a = analysis[["u", "v"]].sel(level=level_pa)
     f = forecast[["u", "v"]].sel(level=level_pa)
-    days = np.intersect1d(all_days(cfg), a["time"].values)
+    days = np.intersect1d(params.days, a["time"].values)
     at = a.sel(time=days).load()
-    i, j = _nearest(a["lat"].values, cfg.site.lat), _nearest(a["lon"].values, cfg.site.lon)
+    i, j = _nearest(a["lat"].values, params.site_lat), _nearest(a["lon"].values, params.site_lon)
     speed = np.hypot(at["u"].values[:, i, j], at["v"].values[:, i, j])
     out = {
         "n_days": int(days.size),
@@ -678,15 +695,15 @@ def world_statistics(
         "jet_speed_p5_m_s": float(np.percentile(speed, 5)),
         "jet_speed_p95_m_s": float(np.percentile(speed, 95)),
     }
-    before = days - np.timedelta64(cfg.schedule.sounding_lead_h, "h")
+    before = days - np.timedelta64(params.sounding_lead_h, "h")
     ok = np.isin(before, a["time"].values)
     ab = a.sel(time=before[ok]).load()
     out["change_6h_m_s"] = _vector_std(
         at["u"].values[ok] - ab["u"].values, at["v"].values[ok] - ab["v"].values
     )
-    configured = configured_errors_m_s(cfg)
+    configured = configured_errors_m_s(params)
     errors, err_fields = {}, {}
-    for lead in sorted(cfg.schedule.forecast_leads_h):
+    for lead in sorted(params.forecast_leads_h):
         inits = days - np.timedelta64(lead, "h")
         have = np.isin(inits, f["init"].values)
         step = np.timedelta64(lead, "h").astype("timedelta64[ns]")

@@ -41,7 +41,7 @@ L = k^2 L_hat, so t_h = t_h_hat / k.
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -54,14 +54,12 @@ from pipeline.balloon.thermal import (
     heat_fluxes,
     temperature_rates_k_s,
 )
-from pipeline.config import Balloon
 from pipeline.constants import (
     G0_M_S2,
     GAS_MOLAR_MASS_KG_MOL,
     M_AIR_KG_MOL,
     R_UNIVERSAL_J_MOL_K,
 )
-from pipeline.errors import ConfigError
 
 FINE_STEP_M = 5.0
 """Altitude step of the quadrature of t_h = integral dh / V_z (Eq. 4). [m]"""
@@ -78,6 +76,19 @@ THERMAL_AIR = replace(DAS_AIR, molar_mass_kg_mol=M_AIR_KG_MOL)
 """Ambient air of the thermal model: Das transport laws, the US76 molar mass."""
 THERMAL_RADIATION = Radiation(gravity_m_s2=G0_M_S2, gas_constant_j_mol_k=R_UNIVERSAL_J_MOL_K)
 """The module's radiative environment with the constants of the steady model (US76)."""
+
+
+class Balloon(Protocol):
+    """The balloon parameters the ascent models read (e.g. the config's ``[balloon]``)."""
+
+    payload_mass_kg: float
+    ballast_mass_kg: float
+    drag_coefficient: float
+    volume_max_m3: float
+    reference_free_lift: float
+    gas: str
+    model: str
+    gas_temperature_ratio: float
 
 
 class AscentProfile(NamedTuple):
@@ -111,8 +122,8 @@ def scale_factor(free_lift, reference_free_lift: float, balloon: Balloon):
     lift = average_free_lift(free_lift, balloon)
     lift_hat = average_free_lift(reference_free_lift, balloon)
     if np.any(lift <= 0) or lift_hat <= 0:
-        raise ConfigError(
-            f"balloon: free lift {free_lift} gives no net lift (L = mu (sigma/tau - 1) - 1 <= 0 "
+        raise ValueError(
+            f"free lift {free_lift} gives no net lift (L = mu (sigma/tau - 1) - 1 <= 0 "
             f"with gas_temperature_ratio {balloon.gas_temperature_ratio})"
         )
     return np.sqrt(lift / lift_hat)
@@ -251,8 +262,8 @@ def thermal_ascent(
     state = np.array([site_altitude_m, 0.0, t_a0, t_g0, float(gas_mass_kg(lift, balloon))])
     state, fill = _vent(state, balloon, isothermal)
     if _thermal_rhs(state, balloon, isothermal)[1] <= 0:
-        raise ConfigError(
-            f"balloon: free lift {lift} does not lift the balloon off the ground "
+        raise ValueError(
+            f"free lift {lift} does not lift the balloon off the ground "
             f"(thermal model, gas {balloon.gas}, volume_max_m3 {balloon.volume_max_m3})"
         )
     full = fill >= 1.0
@@ -294,7 +305,8 @@ def reference_profile(
     balloon_cfg: Balloon, altitude_grid_m, site_altitude_m: float = 0.0
 ) -> AscentProfile:
     """V_z_hat(h) and t_h_hat(h) at the reference free lift on ``altitude_grid_m`` [m], for a
-    launch at ``site_altitude_m`` [m] (model ``balloon_cfg.model``: steady Eq. 9 or thermal)."""
+    launch at ``site_altitude_m`` [m] (model ``balloon_cfg.model``: steady Eq. 9 or thermal).
+    ValueError when the balloon cannot rise (the stages report it as a config error)."""
     grid = np.asarray(altitude_grid_m, dtype=np.float64)
     if balloon_cfg.model == "thermal":
         return _thermal_profile(balloon_cfg, grid, float(site_altitude_m))

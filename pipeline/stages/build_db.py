@@ -30,11 +30,11 @@ import numpy as np
 import xarray as xr
 
 from pipeline.atmosphere.wind_field import AnalysisField, ForecastField, to_seconds
-from pipeline.balloon.ascent import AscentProfile, reference_profile
+from pipeline.balloon.ascent import AscentProfile
 from pipeline.compute import map_blocks
 from pipeline.config import Config
 from pipeline.coverage import data_availability, input_paths, iso
-from pipeline.days import all_days, altitude_grid, source_names
+from pipeline.days import all_days, altitude_grid, reference_ascent, source_names
 from pipeline.io.atomic import write_netcdf_atomic
 from pipeline.io.manifest import describe_inputs, update_manifest
 from pipeline.io.readers import check_region, open_cached
@@ -272,7 +272,7 @@ def run(cfg: Config, rep, **options) -> list[Path]:
     out_path = cfg.out_dir / TRAJECTORIES_NAME
     sources = source_names(cfg.schedule)
     alt = altitude_grid(cfg.stats, cfg.site.altitude_m)
-    profile = reference_profile(cfg.balloon, alt, cfg.site.altitude_m)
+    profile = reference_ascent(cfg, alt)
     build_hash = build_sha256(cfg)
     days = all_days(cfg)
     a_paths, f_paths = input_paths(cfg)

@@ -52,8 +52,8 @@ import xarray as xr
 from pipeline.balloon.gas import DM_LOWER_NOTE, gas_mass_kg, gas_mass_margins
 from pipeline.compute import map_blocks
 from pipeline.coverage import analysis_availability, forecast_availability, input_paths, iso
-from pipeline.days import altitude_grid, campaign_days, history_days
-from pipeline.errors import DataError, InputError
+from pipeline.days import altitude_grid, campaign_days, history_days, reference_ascent
+from pipeline.errors import ConfigError, DataError, InputError
 from pipeline.io.atomic import write_csv_atomic, write_netcdf_atomic
 from pipeline.io.manifest import update_manifest
 from pipeline.io.readers import open_cached
@@ -331,11 +331,11 @@ def read_thresholds(cfg, leads_h: np.ndarray) -> np.ndarray:
 
 def make_plan(cfg, altitude_m: np.ndarray, leads_h: np.ndarray, stats) -> DayPlan:
     """The shared part of every day's optimisation, from the config (Eqs. 9-11)."""
-    from pipeline.balloon.ascent import reference_profile, scale_factor
+    from pipeline.balloon.ascent import scale_factor
 
     b = cfg.balloon
-    profile = reference_profile(b, altitude_m, cfg.site.altitude_m)
-    return DayPlan(
+    profile = reference_ascent(cfg, altitude_m)
+    plan = DayPlan(
         altitude_m=altitude_m,
         t_h_hat_s=np.asarray(profile.t_h_s, dtype=float),
         free_lift=free_lift_grid(
@@ -353,6 +353,11 @@ def make_plan(cfg, altitude_m: np.ndarray, leads_h: np.ndarray, stats) -> DayPla
         reference_free_lift=b.reference_free_lift,
         site_altitude_m=cfg.site.altitude_m,
     )
+    try:
+        plan.scale(plan.free_lift)
+    except ValueError as err:
+        raise ConfigError(f"{cfg.path}: balloon: {err}") from None
+    return plan
 
 
 @dataclasses.dataclass

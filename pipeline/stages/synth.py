@@ -22,7 +22,13 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from pipeline.atmosphere.synthetic import World, format_statistics, world_statistics
+from pipeline.atmosphere.synthetic import (
+    World,
+    WorldParameters,
+    format_statistics,
+    world_statistics,
+)
+from pipeline.days import all_days
 from pipeline.errors import InputError
 from pipeline.io.atomic import write_json_atomic
 from pipeline.io.writers import write_era5_analysis, write_forecast
@@ -66,6 +72,19 @@ def _month_groups(times: np.ndarray, template: Path) -> list[tuple[Path, np.ndar
     return [
         (_file(template, str(m).replace("-", "")), times[months == m]) for m in np.unique(months)
     ]
+
+
+def world_parameters(cfg) -> WorldParameters:
+    """The world's value object from the config: [synthetic], site, leads, every launch day."""
+    return WorldParameters(
+        synthetic=cfg.synthetic,
+        site_name=cfg.site.name,
+        site_lat=cfg.site.lat,
+        site_lon=cfg.site.lon,
+        sounding_lead_h=cfg.schedule.sounding_lead_h,
+        forecast_leads_h=tuple(cfg.schedule.forecast_leads_h),
+        days=all_days(cfg),
+    )
 
 
 def world_fingerprint(cfg) -> str:
@@ -119,7 +138,7 @@ def run(cfg, rep, **options) -> list[Path]:
     """Write the whole synthetic world; return the files written (marker last)."""
     _require_synthetic(cfg)
     t0 = time.monotonic()
-    world = World(cfg)
+    world = World(world_parameters(cfg))
     analyses, forecasts, marker = _plan(cfg, world)
     previous = _read_marker(marker)
     marker.unlink(missing_ok=True)  # until the marker is back, the world counts as absent
@@ -146,7 +165,9 @@ def run(cfg, rep, **options) -> list[Path]:
         if old not in written and old.exists():
             old.unlink()
             rep.detail(f"removed {old} (not part of the new world)")
-    stats = world_statistics(xr.concat(stats_a, "time"), xr.concat(stats_f, "init"), cfg)
+    stats = world_statistics(
+        xr.concat(stats_a, "time"), xr.concat(stats_f, "init"), world_parameters(cfg)
+    )
     size = sum(p.stat().st_size for p in written)
     write_json_atomic(
         marker,
