@@ -13,14 +13,12 @@ forecast init or a step of the ascent missing, or NaN in any of them) is skipped
 with its reason in manifest.json. Days are integrated in blocks of BLOCK_DAYS through
 pipeline.compute (dask), every source of a block in three vectorised calls. A re-run keeps
 the days already in trajectories.nc when the parts of the configuration that shape the
-trajectories are unchanged (``build_sha256``) and computes only the missing days.
+trajectories are unchanged (:mod:`pipeline.stages.build_key`) and computes only the
+missing days.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-import json
 import time
 from dataclasses import dataclass
 from importlib import metadata
@@ -39,6 +37,7 @@ from pipeline.io.atomic import write_netcdf_atomic
 from pipeline.io.manifest import describe_inputs, update_manifest
 from pipeline.io.readers import check_region, open_cached
 from pipeline.outputs import TRAJECTORIES_NAME
+from pipeline.stages.build_key import build_sha256
 from pipeline.trajectory import integrate_ascents
 
 BLOCK_DAYS = 32
@@ -61,39 +60,6 @@ class BlockResult:
     """(d, source) bool: the trajectory left the data before the top."""
     skipped: dict[str, str]
     """{YYYY-MM-DD: reason}"""
-
-
-def build_sha256(cfg: Config) -> str:
-    """Hash of everything that shapes a trajectory: site, schedule hours and leads, balloon
-    ascent parameters, altitude grid, data globs (and the synthetic world's parameters), scheme."""
-    b = cfg.balloon
-    parts = {
-        "site": dataclasses.asdict(cfg.site),
-        "schedule": [
-            cfg.schedule.launch_hour_utc,
-            cfg.schedule.sounding_lead_h,
-            sorted(cfg.schedule.forecast_leads_h),
-        ],
-        "balloon": [
-            b.payload_mass_kg,
-            b.ballast_mass_kg,
-            b.drag_coefficient,
-            b.volume_max_m3,
-            b.reference_free_lift,
-            b.gas,
-            b.model,
-            b.gas_temperature_ratio,
-        ],
-        "stats": [cfg.stats.altitude_step_m, cfg.stats.altitude_top_m],
-        "data": [
-            str(cfg.resolve(cfg.data.analysis)),
-            str(cfg.resolve(cfg.data.forecast)),
-            cfg.data.synthetic,
-        ],
-        "synthetic": dataclasses.asdict(cfg.synthetic) if cfg.data.synthetic else None,
-        "scheme": [SCHEME, SUBSTEPS],
-    }
-    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()
 
 
 # ----------------------------------------------------------------------------- inputs
@@ -273,7 +239,7 @@ def run(cfg: Config, rep, **options) -> list[Path]:
     sources = source_names(cfg.schedule)
     alt = altitude_grid(cfg.stats, cfg.site.altitude_m)
     profile = reference_ascent(cfg, alt)
-    build_hash = build_sha256(cfg)
+    build_hash = build_sha256(cfg, [SCHEME, SUBSTEPS])
     days = all_days(cfg)
     a_paths, f_paths = input_paths(cfg)
     ana, fc = open_cached("analysis", a_paths), open_cached("forecast", f_paths)

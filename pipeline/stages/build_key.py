@@ -1,0 +1,65 @@
+"""The key of trajectories.nc: which configuration shapes a trajectory (`build-db` cache).
+
+``build_sha256`` hashes every field of the sections in KEY_SECTIONS, derived from the
+dataclasses, except the fields listed in EXCLUDED_FIELDS (each with the reason); the other
+sections are listed in EXCLUDED_SECTIONS. A field added to a key section is therefore in
+the key unless someone excludes it on purpose, and tests/test_build_key.py fails when a new
+section is neither in the key nor excluded.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+
+KEY_SECTIONS = ("site", "schedule", "balloon", "stats", "data", "synthetic")
+EXCLUDED_SECTIONS = {
+    "target": "the zone and band tag trajectories, they do not move them",
+    "decision": "thresholds of the decisions",
+    "output": "where results go",
+    "compute": "where the work runs (same results)",
+    "fetch": "where the input files come from (their paths are in [data])",
+}
+EXCLUDED_FIELDS = {
+    "site.name": "a label",
+    "schedule.history_start": "which days are built: days are kept or added one by one",
+    "schedule.history_end": "which days are built",
+    "schedule.campaign_start": "which days are built",
+    "schedule.campaign_end": "which days are built",
+    "schedule.season_months": "which days are built",
+    "schedule.decision_lead_h": "when a decision is due",
+    "balloon.free_lift_min": "optimize's free-lift grid (build-db flies the reference)",
+    "balloon.free_lift_max": "optimize's free-lift grid",
+    "balloon.free_lift_steps": "optimize's free-lift grid",
+    "stats.delta": "accuracy of the indices",
+    "stats.min_count": "when an index is defined",
+    "stats.centre": "centre of P_good and the ellipses",
+}
+"""Fields of KEY_SECTIONS left out of the key, and why."""
+
+
+def build_key_parts(cfg, scheme) -> dict:
+    """The key's content: each key section's fields (paths of [data] resolved; [synthetic]
+    only for a synthetic world), minus EXCLUDED_FIELDS, and the integration ``scheme``."""
+    parts = {"scheme": scheme}
+    for name in KEY_SECTIONS:
+        section = getattr(cfg, name)
+        values = {
+            f.name: getattr(section, f.name)
+            for f in dataclasses.fields(section)
+            if f"{name}.{f.name}" not in EXCLUDED_FIELDS
+        }
+        if name == "data":
+            values["analysis"] = str(cfg.resolve(cfg.data.analysis))
+            values["forecast"] = str(cfg.resolve(cfg.data.forecast))
+        if name == "synthetic" and not cfg.data.synthetic:
+            values = None
+        parts[name] = values
+    return parts
+
+
+def build_sha256(cfg, scheme) -> str:
+    """Hash of :func:`build_key_parts` (sorted JSON)."""
+    text = json.dumps(build_key_parts(cfg, scheme), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
