@@ -54,19 +54,6 @@ def send_series(rec: rr.RecordingStream, entity: str, style, index: rr.TimeColum
     )
 
 
-def synthetic_banner(rec: rr.RecordingStream, synthetic: bool) -> None:
-    """Log a loud static note when the data come from the synthetic world."""
-    if synthetic:
-        rec.log(
-            "info/data",
-            rr.TextDocument(
-                "SYNTHETIC WORLD: these results come from the "
-                "embedded synthetic atmosphere, not real data."
-            ),
-            static=True,
-        )
-
-
 def enu_km(lat_deg, lon_deg, alt_m, lat0_deg: float, lon0_deg: float) -> np.ndarray:
     """Local east/north/up [km] about (lat0, lon0), equirectangular (fine over a few 100 km)."""
     from pipeline.constants import R_EARTH_M

@@ -1,19 +1,19 @@
 """A campaign day's rerun recording (DESIGN 4.4 `recordings/YYYY-MM-DD.rrd`).
 
-Views (default blueprint): a map (launch base, zone rectangles, the predicted trajectory of
-each forecast lead at its f_opt, the actual trajectory, dispersion ellipses of Morani Eq. 12
-at h1, h2 and a few altitudes); the same in 3-D (local east/north/up, km) with the zone as a
-prism between h1 and h2; P_hat against free lift per lead (Eqs. 14-19) with f_opt, f_bar_min,
-f_bar_max and p0 marked; P_good at f_opt and the velocity-error std against altitude; the
-decision of each forecast update (Sec. IV) as a log and as a table.
+The default blueprint is laid out for a mission board at 1600x1000 px, nothing to scroll:
+top left the decision table of the day (per forecast update: usable in time, P_opt,
+threshold, decision, f_opt, gas mass and both margins, Sec. IV and Eqs. 20-24; the
+synthetic/real label; why an update gave no data); below it a map opened on the flight (the
+launch base, zone rectangles, the predicted trajectory of each lead at its f_opt, the actual
+trajectory, dispersion ellipses of Eq. 12 at h1, h2 and a few altitudes, over a lat/lon grid
+that stays readable without map tiles) with the same in 3-D (local east/north/up, km) in a
+second tab; right, P_hat against free lift in percent per lead (Eqs. 14-19) with f_opt,
+f_bar_min, f_bar_max and p0 marked; below it P_good(h) at f_opt and the velocity-error std
+against altitude.
 
-Display choices: P_hat is a time-series plot over a sequence timeline ``free_lift_1e-4``
-(the fractional free lift F_L times 10^4: 1200 reads F_L = 0.1200), which gives real y-up
-axes, a legend per lead and hover values, and is the only timeline with curves, so it is the
-default one. The altitude profiles are 2-D line strips with altitude drawn upwards
-(y = -altitude in km, since 2-D views point y down) and the value scaled to a 10-unit-wide
-box with labelled ticks: a time-series plot would put altitude on the horizontal axis and
-would need its own timeline, hiding the P_hat plot whenever it is shown.
+The three plots are 2-D views drawn by :mod:`pipeline.recording.plot2d` (a time-series
+plot would need a timeline as its x axis and label it "#1200"); each opens on its whole
+range with its legend beside the frame.
 """
 
 from __future__ import annotations
@@ -29,28 +29,39 @@ from pipeline.recording.common import (
     enu_km,
     new_recording,
     save_recording,
-    send_series,
-    synthetic_banner,
 )
+from pipeline.recording.geomap import (
+    TEXT_PX,
+    MapFrame,
+    degree_label,
+    fit_map,
+    grid_lines,
+    text_strokes,
+)
+from pipeline.recording.plot2d import PlotFrame, log_axes, log_legend, nice_ticks
 from pipeline.stats.dispersion import dispersion_ellipse, ellipse_polygon
 
-FREE_LIFT_TIMELINE = "free_lift_1e-4"
-"""Sequence timeline of the P_hat plot: round(F_L * 10^4)."""
-FREE_LIFT_UNITS_PER_1 = 10_000
-UPDATE_TIMELINE = "forecast_init"
-"""Timestamp timeline of the decision log: the init time of each forecast update."""
 EXTRA_ELLIPSE_ALTITUDES_M = (5000.0, 10000.0, 15000.0)
 """Ellipses are drawn at h1, h2 and (the grid altitudes nearest to) these. [m]"""
-PROFILE_WIDTH = 10.0
-"""Width of the 2-D profile plots in plot units (the value axis is scaled to it)."""
 DECISION_LEVEL = {
     "confirm": rr.TextLogLevel.INFO,
     "board": rr.TextLogLevel.WARN,
     "stop": rr.TextLogLevel.ERROR,
+    "no-data": rr.TextLogLevel.ERROR,
 }
 ACTUAL_COLOR = (230, 40, 40)
 ZONE_COLOR = (40, 160, 60)
-BASE_COLOR = (20, 20, 20)
+BASE_COLOR = (235, 235, 235)
+MAP_GRID_COLOR = (75, 75, 75)
+MAP_TEXT_COLOR = (200, 200, 200)
+NO_DATA_COLOR = (110, 110, 110)
+NOTE_COLOR = (170, 170, 170)
+TABLE_SHARE = 0.37
+"""Height share of the decision table in the left column (the map takes the rest)."""
+MAP_VIEW_PX = (770.0, 520.0)
+"""The map view's size in the default layout at 1600x1000 px (the zoom fits the flight in it)."""
+PLOT_HEIGHT = 50.0
+"""Height of every plot frame in plot units (2-D views keep the aspect ratio)."""
 
 
 @dataclass(frozen=True)
@@ -60,11 +71,14 @@ class DayData:
     leads_h : forecast leads, longest first (L,). [h]
     altitude_m : altitude grid (A,). [m]
     lat_pred_deg, lon_pred_deg, t_h_s : predicted trajectory of each lead at its f_opt and
-        the time to reach each altitude (L, A). [deg, s]
+        the time to reach each altitude (L, A); NaN where there is none. [deg, s]
     lat_actual_deg, lon_actual_deg : the actual trajectory (A,). [deg]
-    free_lift : free-lift grid (F,); p_hat : (L, F); p_good : P_good(h) at f_opt (L, A).
-    f_opt, p_opt, f_bar_min, f_bar_max, m_gas_opt_kg, dm_upper_kg, dm_lower_kg, threshold,
-    decision, actual_success : the decisions.csv row of each lead (L,).
+    free_lift : free-lift grid (F,) [-]; p_hat : (L, F); p_good : P_good(h) at f_opt (L, A).
+    f_opt, p_opt, f_bar_min, f_bar_max, m_gas_opt_kg, dm_upper_kg, dm_lower_kg, threshold :
+        the decisions.csv row of each lead (L,), NaN where empty. [-, kg]
+    decision : confirm | board | stop | no-data (L,); reason : why, "" if nothing to say (L,).
+    usable : 1.0 / 0.0 / NaN (not told): the run was usable before the decision was due (L,).
+    actual_success : success | failure | unknown | pending (L,).
     stats_altitude_m (S,), std_east_m_s, std_north_m_s : the fitted error std of each lead's
         source (L, S). [m, m s-1]
     zones : (lat_min, lat_max, lon_min, lon_max) rectangles [deg]; h1_m, h2_m [m]; p0.
@@ -97,6 +111,8 @@ class DayData:
     dm_lower_kg: np.ndarray
     threshold: np.ndarray
     decision: np.ndarray
+    reason: np.ndarray
+    usable: np.ndarray
     actual_success: np.ndarray
     stats_altitude_m: np.ndarray
     std_east_m_s: np.ndarray
@@ -113,13 +129,6 @@ def lead_colors(n: int) -> np.ndarray:
     frac = np.linspace(0.0, 1.0, n) if n > 1 else np.zeros(1)
     blue, orange = np.array([40, 90, 220]), np.array([250, 150, 20])
     return np.round(blue + (orange - blue) * frac[:, None]).astype(np.uint8)
-
-
-def free_lift_index(free_lift) -> np.ndarray:
-    """Sequence values of the ``free_lift_1e-4`` timeline: round(F_L * 10^4)."""
-    return np.round(np.asarray(free_lift, dtype=np.float64) * FREE_LIFT_UNITS_PER_1).astype(
-        np.int64
-    )
 
 
 def ellipse_altitude_indices(altitude_m: np.ndarray, h1_m: float, h2_m: float) -> np.ndarray:
@@ -150,50 +159,114 @@ def _finite_rows(points: np.ndarray) -> np.ndarray:
 
 
 def _format(value: float, fmt: str) -> str:
-    return "n/a" if not np.isfinite(value) else format(value, fmt)
+    return "-" if not np.isfinite(value) else format(value, fmt)
 
 
-def decision_lines(data: DayData) -> list[str]:
-    """One line per forecast update: lead, decision, P_opt vs threshold, f_opt, gas mass."""
-    lines = []
-    for i, name in enumerate(data.lead_names):
-        lines.append(
-            f"{name}: {data.decision[i]}  P_opt={_format(data.p_opt[i], '.3f')} "
-            f"threshold={_format(data.threshold[i], '.3f')}  f_opt={_format(data.f_opt[i], '.4f')} "
-            f"M_gas_opt={_format(data.m_gas_opt_kg[i], '.1f')} kg "
-            f"(dM {_format(data.dm_lower_kg[i], '+.1f')} .. "
-            f"{_format(data.dm_upper_kg[i], '+.1f')} kg)"
-        )
-    return lines
+def usable_text(value: float) -> str:
+    return "n/a" if not np.isfinite(value) else ("yes" if value else "**NO**")
+
+
+DECISION_TEXT = {"confirm": "**CONFIRM**", "board": "board", "stop": "**STOP**"}
 
 
 def summary_markdown(data: DayData) -> str:
-    """The decision table of the day (markdown), with the SYNTHETIC label when it applies."""
+    """The decision table of the day (markdown): the data label, one row per forecast
+    update, then why each update without data has none."""
     day = str(data.day.astype("datetime64[m]")).replace("T", " ")
-    head = "# SYNTHETIC WORLD - not real data\n\n" if data.synthetic else ""
+    label = (
+        "**SYNTHETIC WORLD** (embedded synthetic atmosphere, not real data)"
+        if data.synthetic
+        else "real data"
+    )
     rows = [
-        f"| {name} | {data.decision[i]} | {_format(data.p_opt[i], '.3f')} | "
-        f"{_format(data.threshold[i], '.3f')} | {_format(data.f_opt[i], '.4f')} | "
-        f"{_format(data.f_bar_min[i], '.4f')} | {_format(data.f_bar_max[i], '.4f')} | "
-        f"{_format(data.m_gas_opt_kg[i], '.1f')} | {_format(data.dm_upper_kg[i], '.1f')} | "
-        f"{_format(data.dm_lower_kg[i], '.1f')} | {data.actual_success[i]} |"
+        f"| {name} | {usable_text(data.usable[i])} | {_format(data.p_opt[i], '.3f')} | "
+        f"{_format(data.threshold[i], '.3f')} | "
+        f"{DECISION_TEXT.get(str(data.decision[i]), '**' + str(data.decision[i]).upper() + '**')}"
+        f" | {_format(100 * data.f_opt[i], '.2f')} | {_format(data.m_gas_opt_kg[i], '.1f')} | "
+        f"{_format(data.dm_lower_kg[i], '+.1f')} | {_format(data.dm_upper_kg[i], '+.1f')} | "
+        f"{data.actual_success[i]} |"
         for i, name in enumerate(data.lead_names)
     ]
+    notes = [
+        f"- {name} {data.decision[i]}: {data.reason[i]}"
+        for i, name in enumerate(data.lead_names)
+        if str(data.reason[i]).strip()
+    ]
     return (
-        f"{head}## Launch {day} UTC, {data.site_name}\n\n"
-        f"Zone between {data.h1_m / 1e3:g} and {data.h2_m / 1e3:g} km; p0 = {data.p0:g}.\n\n"
-        "| update | decision | P_opt | threshold | f_opt | f_bar_min | f_bar_max | "
-        "M_gas_opt kg | dM_upper kg | dM_lower kg | actual success |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n"
+        f"### Launch {day} UTC, {data.site_name}\n\n"
+        f"{label}. Zone {data.h1_m / 1e3:g}-{data.h2_m / 1e3:g} km, p0 = {data.p0:g}; "
+        "gas margins keep P_hat >= p0 (Eq. 24).\n\n"
+        "| update | usable | P_opt | threshold | decision | f_opt % | M_gas kg | "
+        "dM lower kg | dM upper kg | outcome |\n"
+        "|---|---|--:|--:|---|--:|--:|--:|--:|---|\n"
+        + "\n".join(rows)
+        + "\n"
+        + ("\n" + "\n".join(notes) + "\n" if notes else "")
     )
 
 
+def map_frame(data: DayData, rings) -> MapFrame:
+    """The map's opening frame: base, zones, every trajectory and ellipse, padded."""
+    lat = [data.site_lat_deg, data.lat_pred_deg.ravel(), data.lat_actual_deg]
+    lon = [data.site_lon_deg, data.lon_pred_deg.ravel(), data.lon_actual_deg]
+    for z in data.zones:
+        lat += [z[0], z[1]]
+        lon += [z[2], z[3]]
+    for lead_rings in rings:
+        for r in lead_rings:
+            lat.append(r[:, 0])
+            lon.append(r[:, 1])
+    return fit_map(np.hstack(lat), np.hstack(lon), MAP_VIEW_PX)
+
+
+def map_text(frame: MapFrame, data: DayData) -> list[np.ndarray]:
+    """The base's name beside it and the grid's labels, as strokes inside the frame."""
+    _, lats, lons = grid_lines(frame)
+    (la0, la1), (lo0, lo1) = frame.lat_lim, frame.lon_lim
+    gap = 6 * frame.deg_per_px()  # 6 px
+    labels = [
+        text_strokes(degree_label(lat, "N", "S"), lat + gap, lo0 + gap, frame) for lat in lats
+    ] + [text_strokes(degree_label(lon, "E", "W"), la0 + gap, lon + gap, frame) for lon in lons]
+    inside = [
+        stroke
+        for label in labels
+        if label
+        and min(s[:, 0].min() for s in label) >= la0
+        and max(s[:, 0].max() for s in label) <= la1
+        and max(s[:, 1].max() for s in label) <= lo1
+        for stroke in label
+    ]
+    # the name goes below the base when the flight heads north, above it otherwise
+    track_lat = data.lat_pred_deg[np.isfinite(data.lat_pred_deg)]
+    north = track_lat.size == 0 or track_lat.mean() >= data.site_lat_deg
+    cap = TEXT_PX * frame.deg_per_px() * np.cos(np.radians(data.site_lat_deg))
+    lat = data.site_lat_deg - 2 * gap - cap if north else data.site_lat_deg + 2 * gap
+    name = text_strokes(data.site_name, lat, data.site_lon_deg, frame)
+    if name and max(s[:, 1].max() for s in name) > lo1:
+        name = text_strokes(data.site_name, lat, data.site_lon_deg, frame, "right")
+    return inside + name
+
+
 def _log_map(rec: rr.RecordingStream, data: DayData, colors: np.ndarray, rings) -> None:
+    frame = map_frame(data, rings)
+    grid, _, _ = grid_lines(frame)
+    rec.log(
+        "map/grid",
+        rr.GeoLineStrings(lat_lon=grid, radii=rr.Radius.ui_points(0.6), colors=[MAP_GRID_COLOR]),
+        static=True,
+    )
+    rec.log(
+        "map/labels",
+        rr.GeoLineStrings(
+            lat_lon=map_text(frame, data), radii=rr.Radius.ui_points(0.7), colors=[MAP_TEXT_COLOR]
+        ),
+        static=True,
+    )
     rec.log(
         "map/base",
         rr.GeoPoints(
             lat_lon=[[data.site_lat_deg, data.site_lon_deg]],
-            radii=rr.Radius.ui_points(7),
+            radii=rr.Radius.ui_points(6),
             colors=[BASE_COLOR],
         ),
         static=True,
@@ -209,16 +282,22 @@ def _log_map(rec: rr.RecordingStream, data: DayData, colors: np.ndarray, rings) 
     )
     for i, name in enumerate(data.lead_names):
         track = _finite_rows(np.stack([data.lat_pred_deg[i], data.lon_pred_deg[i]], axis=-1))
-        rec.log(
-            f"map/predicted/{name}",
-            rr.GeoLineStrings(lat_lon=[track], radii=rr.Radius.ui_points(2), colors=[colors[i]]),
-            static=True,
-        )
-        rec.log(
-            f"map/ellipses/{name}",
-            rr.GeoLineStrings(lat_lon=rings[i], radii=rr.Radius.ui_points(1), colors=[colors[i]]),
-            static=True,
-        )
+        if len(track):
+            rec.log(
+                f"map/predicted/{name}",
+                rr.GeoLineStrings(
+                    lat_lon=[track], radii=rr.Radius.ui_points(2), colors=[colors[i]]
+                ),
+                static=True,
+            )
+        if rings[i]:
+            rec.log(
+                f"map/ellipses/{name}",
+                rr.GeoLineStrings(
+                    lat_lon=rings[i], radii=rr.Radius.ui_points(1), colors=[colors[i]]
+                ),
+                static=True,
+            )
     actual = _finite_rows(np.stack([data.lat_actual_deg, data.lon_actual_deg], axis=-1))
     rec.log(
         "map/actual",
@@ -255,20 +334,22 @@ def _log_space(
         track = _finite_rows(
             _enu(data, data.lat_pred_deg[i], data.lon_pred_deg[i], data.altitude_m)
         )
-        rec.log(
-            f"space/predicted/{name}",
-            rr.LineStrips3D([track], radii=rr.Radius.ui_points(2), colors=[colors[i]]),
-            static=True,
-        )
-        rings_3d = [
-            _enu(data, r[:, 0], r[:, 1], alt)
-            for r, alt in zip(rings[i], ring_alt_m[i], strict=True)
-        ]
-        rec.log(
-            f"space/ellipses/{name}",
-            rr.LineStrips3D(rings_3d, radii=rr.Radius.ui_points(1), colors=[colors[i]]),
-            static=True,
-        )
+        if len(track):
+            rec.log(
+                f"space/predicted/{name}",
+                rr.LineStrips3D([track], radii=rr.Radius.ui_points(2), colors=[colors[i]]),
+                static=True,
+            )
+        if rings[i]:
+            rings_3d = [
+                _enu(data, r[:, 0], r[:, 1], alt)
+                for r, alt in zip(rings[i], ring_alt_m[i], strict=True)
+            ]
+            rec.log(
+                f"space/ellipses/{name}",
+                rr.LineStrips3D(rings_3d, radii=rr.Radius.ui_points(1), colors=[colors[i]]),
+                static=True,
+            )
     actual = _finite_rows(_enu(data, data.lat_actual_deg, data.lon_actual_deg, data.altitude_m))
     rec.log(
         "space/actual",
@@ -298,186 +379,236 @@ def ellipse_rings(data: DayData):
     return rings, ring_alt
 
 
-def _log_p_hat(rec: rr.RecordingStream, data: DayData, colors: np.ndarray) -> None:
-    index = free_lift_index(data.free_lift)
-    for i, name in enumerate(data.lead_names):
-        send_series(
-            rec,
-            f"p_hat/{name}",
-            rr.SeriesLines(names=f"P_hat {name}", colors=[colors[i]]),
-            rr.TimeColumn(FREE_LIFT_TIMELINE, sequence=index),
-            data.p_hat[i],
-        )
-        marks_f = np.array([data.f_bar_min[i], data.f_opt[i], data.f_bar_max[i]])
-        marks_p = np.array([data.p0, data.p_opt[i], data.p0])
-        keep = np.isfinite(marks_f) & np.isfinite(marks_p)
-        send_series(
-            rec,
-            f"p_hat/marks/{name}",
-            rr.SeriesPoints(
-                names=f"f_bar_min, f_opt, f_bar_max {name}",
-                colors=[colors[i]],
-                markers="diamond",
-                marker_sizes=6.0,
-            ),
-            rr.TimeColumn(FREE_LIFT_TIMELINE, sequence=free_lift_index(marks_f[keep])),
-            marks_p[keep],
-        )
-    send_series(
-        rec,
-        "p_hat/p0",
-        rr.SeriesLines(names=f"p0 = {data.p0:g}", colors=[[120, 120, 120]]),
-        rr.TimeColumn(FREE_LIFT_TIMELINE, sequence=index[[0, -1]]),
-        np.full(2, data.p0),
-    )
+def _has_data(data: DayData) -> np.ndarray:
+    """Leads with a P_hat curve to draw (a no-data update has none)."""
+    return np.isfinite(data.p_hat).any(axis=-1)
 
 
-def _profile_axes(
-    rec: rr.RecordingStream, entity: str, top_km: float, x_max: float, x_label: str
-) -> None:
-    """Frame and labelled ticks of a 2-D profile plot: value 0..x_max across, altitude up."""
-    frame = np.array([[0, 0], [PROFILE_WIDTH, 0], [PROFILE_WIDTH, -top_km], [0, -top_km], [0, 0]])
-    rec.log(
-        f"{entity}/axes",
-        rr.LineStrips2D(
-            [frame], radii=rr.Radius.ui_points(0.5), colors=[[150, 150, 150]], draw_order=0.0
-        ),
-        static=True,
-    )
-    alt_ticks = np.arange(0.0, top_km + 1e-9, 5.0)
-    x_ticks = np.linspace(0.0, PROFILE_WIDTH, 3)
-    positions = np.concatenate(
-        [
-            np.stack([np.zeros_like(alt_ticks), -alt_ticks], axis=-1),
-            np.stack([x_ticks, np.full(3, 0.6)], axis=-1),
-        ]
-    )
-    labels = [f"{a:g} km" for a in alt_ticks] + [
-        f"{x_max * t / PROFILE_WIDTH:.3g}" + (f" {x_label}" if t == PROFILE_WIDTH else "")
-        for t in x_ticks
+def _legend_names(data: DayData) -> list[str]:
+    return [
+        name if ok else f"{name} no data"
+        for name, ok in zip(data.lead_names, _has_data(data), strict=True)
     ]
+
+
+def _legend_colors(data: DayData, colors: np.ndarray) -> np.ndarray:
+    return np.where(_has_data(data)[:, None], colors, np.array(NO_DATA_COLOR, dtype=np.uint8))
+
+
+def p_hat_frame(data: DayData) -> PlotFrame:
+    """P_hat 0..1 over the free-lift grid, in percent."""
+    f = 100 * data.free_lift
+    return PlotFrame((float(f[0]), float(f[-1])), (0.0, 1.0), 2.0 * PLOT_HEIGHT, PLOT_HEIGHT, 26.0)
+
+
+def _log_p_hat(rec: rr.RecordingStream, data: DayData, colors: np.ndarray) -> None:
+    frame = p_hat_frame(data)
+    x_ticks = nice_ticks(*frame.x_lim, target=8)
+    log_axes(
+        rec,
+        "p_hat",
+        frame,
+        x_ticks,
+        np.linspace(0.0, 1.0, 6),
+        "free lift F_L [%]",
+        "P_hat",
+        x_fmt="{:g} %",
+    )
+    pct = 100 * data.free_lift
+    for i, name in enumerate(data.lead_names):
+        curve = frame.points(pct, data.p_hat[i])
+        if len(curve) < 2:
+            continue
+        rec.log(
+            f"p_hat/curves/{name}",
+            rr.LineStrips2D(
+                [curve], radii=rr.Radius.ui_points(1.5), colors=[colors[i]], draw_order=1.0
+            ),
+            static=True,
+        )
+        opt = frame.points([100 * data.f_opt[i]], [data.p_opt[i]])
+        if len(opt):
+            rec.log(
+                f"p_hat/f_opt/{name}",
+                rr.Points2D(opt, radii=rr.Radius.ui_points(5), colors=[colors[i]], draw_order=2.0),
+                static=True,
+            )
+        bars = [
+            frame.points([100 * f, 100 * f], [data.p0 - 0.05, data.p0 + 0.05])
+            for f in (data.f_bar_min[i], data.f_bar_max[i])
+            if np.isfinite(f)
+        ]
+        if bars:
+            rec.log(
+                f"p_hat/f_bar/{name}",
+                rr.LineStrips2D(
+                    bars, radii=rr.Radius.ui_points(1.5), colors=[colors[i]], draw_order=2.0
+                ),
+                static=True,
+            )
     rec.log(
-        f"{entity}/ticks",
-        rr.Points2D(
-            positions,
-            labels=labels,
-            show_labels=True,
-            radii=rr.Radius.ui_points(2),
-            colors=[[150, 150, 150]],
+        "p_hat/p0",
+        rr.LineStrips2D(
+            [frame.points(frame.x_lim, [data.p0, data.p0])],
+            radii=rr.Radius.ui_points(0.8),
+            colors=[NOTE_COLOR],
+            draw_order=0.8,
         ),
         static=True,
     )
-
-
-def _profile_strip(values, altitude_m, x_max: float) -> np.ndarray:
-    """(n, 2) plot points of a profile: value scaled to the plot width, y = -altitude in km."""
-    points = np.stack(
-        [np.asarray(values) * PROFILE_WIDTH / x_max, -np.asarray(altitude_m) / 1e3], axis=-1
+    notes = [f"p0 = {data.p0:g}", "dot: f_opt, P_opt", "bars: f_bar min, max"]
+    log_legend(
+        rec,
+        "p_hat/legend",
+        frame,
+        _legend_names(data) + notes,
+        np.vstack([_legend_colors(data, colors), np.tile(NOTE_COLOR, (len(notes), 1))]),
     )
-    return _finite_rows(points)
+
+
+def _profile_frame(top_km: float, x_max: float) -> PlotFrame:
+    return PlotFrame((0.0, x_max), (0.0, top_km), 0.8 * PLOT_HEIGHT, PLOT_HEIGHT, 17.0)
+
+
+def _zone_lines(frame: PlotFrame, data: DayData) -> list[np.ndarray]:
+    return [frame.points(frame.x_lim, [h / 1e3, h / 1e3]) for h in (data.h1_m, data.h2_m)]
+
+
+def _log_profile(
+    rec: rr.RecordingStream,
+    entity: str,
+    data: DayData,
+    colors: np.ndarray,
+    frame: PlotFrame,
+    x_label: str,
+    strips: list[list[np.ndarray]],
+    widths: list[float],
+    notes: list[str],
+) -> None:
+    """A profile plot: axes, the zone's h1 and h2, per lead ``strips`` (one radius each)."""
+    log_axes(
+        rec,
+        entity,
+        frame,
+        nice_ticks(*frame.x_lim, target=5),
+        nice_ticks(*frame.y_lim, target=6),
+        x_label,
+        "altitude [km]",
+    )
+    rec.log(
+        f"{entity}/zone",
+        rr.LineStrips2D(
+            _zone_lines(frame, data),
+            radii=rr.Radius.ui_points(1.0),
+            colors=[ZONE_COLOR],
+            draw_order=0.8,
+        ),
+        static=True,
+    )
+    for i, name in enumerate(data.lead_names):
+        keep = [(s, w) for s, w in zip(strips[i], widths, strict=True) if len(s) > 1]
+        if keep:
+            rec.log(
+                f"{entity}/curves/{name}",
+                rr.LineStrips2D(
+                    [s for s, _ in keep],
+                    radii=[rr.Radius.ui_points(w) for _, w in keep],
+                    colors=[colors[i]],
+                    draw_order=1.0,
+                ),
+                static=True,
+            )
+    zone = f"zone {data.h1_m / 1e3:g}-{data.h2_m / 1e3:g} km"
+    log_legend(
+        rec,
+        f"{entity}/legend",
+        frame,
+        [*_legend_names(data), zone, *notes],
+        np.vstack(
+            [_legend_colors(data, colors), [ZONE_COLOR], np.tile(NOTE_COLOR, (len(notes), 1))]
+        ),
+    )
 
 
 def _log_profiles(rec: rr.RecordingStream, data: DayData, colors: np.ndarray) -> None:
     top_km = float(max(data.altitude_m[-1], data.stats_altitude_m[-1])) / 1e3
-    _profile_axes(rec, "profiles/p_good", top_km, 1.0, "P_good")
-    std_max = float(np.nanmax([np.nanmax(data.std_east_m_s), np.nanmax(data.std_north_m_s), 1e-3]))
-    std_max = float(np.ceil(std_max))
-    _profile_axes(rec, "profiles/std", top_km, std_max, "m/s std (solid east, thin north)")
-    for i, name in enumerate(data.lead_names):
-        rec.log(
-            f"profiles/p_good/{name}",
-            rr.LineStrips2D(
-                [_profile_strip(data.p_good[i], data.altitude_m, 1.0)],
-                colors=[colors[i]],
-                radii=rr.Radius.ui_points(2),
-                labels=[name],
-                draw_order=1.0,
-            ),
-            static=True,
-        )
-        rec.log(
-            f"profiles/std/{name}",
-            rr.LineStrips2D(
-                [
-                    _profile_strip(data.std_east_m_s[i], data.stats_altitude_m, std_max),
-                    _profile_strip(data.std_north_m_s[i], data.stats_altitude_m, std_max),
-                ],
-                colors=[colors[i]],
-                radii=[rr.Radius.ui_points(2.0), rr.Radius.ui_points(0.8)],
-                labels=[f"{name} east", f"{name} north"],
-                draw_order=1.0,
-            ),
-            static=True,
-        )
-    band = np.array(
+    frame = _profile_frame(top_km, 1.0)
+    alt_km = data.altitude_m / 1e3
+    _log_profile(
+        rec,
+        "profiles/p_good",
+        data,
+        colors,
+        frame,
+        "P_good at f_opt",
+        [[frame.points(data.p_good[i], alt_km)] for i in range(len(data.leads_h))],
+        [1.5],
+        [],
+    )
+    std_max = np.nanmax([np.nanmax(data.std_east_m_s), np.nanmax(data.std_north_m_s)])
+    frame = _profile_frame(top_km, float(np.ceil(max(std_max, 1e-3))))
+    s_km = data.stats_altitude_m / 1e3
+    _log_profile(
+        rec,
+        "profiles/std",
+        data,
+        colors,
+        frame,
+        "std of velocity error [m/s]",
         [
-            [0, -data.h1_m / 1e3],
-            [PROFILE_WIDTH, -data.h1_m / 1e3],
-            [PROFILE_WIDTH, -data.h2_m / 1e3],
-            [0, -data.h2_m / 1e3],
-            [0, -data.h1_m / 1e3],
-        ]
-    )
-    rec.log(
-        "profiles/p_good/zone",
-        rr.LineStrips2D(
-            [band], colors=[ZONE_COLOR], radii=rr.Radius.ui_points(1), labels=["h1..h2"]
-        ),
-        static=True,
+            [frame.points(data.std_east_m_s[i], s_km), frame.points(data.std_north_m_s[i], s_km)]
+            for i in range(len(data.leads_h))
+        ],
+        [1.8, 0.7],
+        ["thick: east", "thin: north"],
     )
 
 
-def _log_decisions(rec: rr.RecordingStream, data: DayData) -> None:
-    init = data.day - (np.asarray(data.leads_h, dtype=np.int64) * 3600).astype("timedelta64[s]")
-    rec.send_columns(
-        "decisions",
-        indexes=[rr.TimeColumn(UPDATE_TIMELINE, timestamp=init.astype("datetime64[ns]"))],
-        columns=rr.TextLog.columns(
-            text=decision_lines(data),
-            level=[DECISION_LEVEL.get(str(d), rr.TextLogLevel.WARN) for d in data.decision],
-        ),
-    )
+def _log_summary(rec: rr.RecordingStream, data: DayData) -> None:
     rec.log(
         "summary", rr.TextDocument(summary_markdown(data), media_type="text/markdown"), static=True
     )
 
 
 def day_blueprint(data: DayData) -> rrb.Blueprint:
-    """Map and 3-D on the left; P_hat, the profiles and the decisions on the right."""
+    """Table over map (3-D in a second tab) on the left; P_hat over the profiles on the right;
+    side panels collapsed and no time panel (everything in a day's recording is static)."""
     tag = " - SYNTHETIC" if data.synthetic else ""
     day = str(data.day.astype("datetime64[D]"))
-    lat = [z[0] for z in data.zones] + [z[1] for z in data.zones] + [data.site_lat_deg]
-    lon = [z[2] for z in data.zones] + [z[3] for z in data.zones] + [data.site_lon_deg]
-    span_deg = max(np.ptp(lat), np.ptp(lon) * np.cos(np.radians(data.site_lat_deg)), 0.1)
-    zoom = float(np.clip(np.floor(np.log2(360.0 / span_deg)) - 2.0, 3.0, 12.0))
-    texts = [
-        rrb.TextDocumentView(origin="summary", name=f"Decisions {day}{tag}"),
-        rrb.TextLogView(origin="decisions", name="Decision log"),
-    ]
-    if data.synthetic:
-        texts.append(rrb.TextDocumentView(origin="info", name="SYNTHETIC DATA"))
+    zoom = map_frame(data, ellipse_rings(data)[0]).zoom
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.MapView(origin="map", name=f"Map {day}{tag}", zoom=zoom),
-                rrb.Spatial3DView(origin="space", name=f"3-D east/north/up km{tag}"),
+                rrb.TextDocumentView(origin="summary", name=f"Decisions {day}{tag}"),
+                rrb.Tabs(
+                    rrb.MapView(origin="map", name=f"Map {day}{tag}", zoom=zoom),
+                    rrb.Spatial3DView(origin="space", name=f"3-D east/north/up km{tag}"),
+                ),
+                row_shares=[TABLE_SHARE, 1.0 - TABLE_SHARE],
             ),
             rrb.Vertical(
-                rrb.TimeSeriesView(
+                rrb.Spatial2DView(
                     origin="p_hat",
-                    name=f"P_hat vs free lift x 1e4{tag}",
-                    axis_y=rrb.ScalarAxis(range=(0.0, 1.0)),
+                    name=f"P_hat against free lift, per forecast update{tag}",
+                    visual_bounds=p_hat_frame(data).bounds(),
                 ),
                 rrb.Horizontal(
-                    rrb.Spatial2DView(origin="profiles/p_good", name="P_good(h) at f_opt"),
-                    rrb.Spatial2DView(origin="profiles/std", name="std of velocity error (h)"),
+                    rrb.Spatial2DView(
+                        origin="profiles/p_good",
+                        name="P_good(h) at f_opt",
+                        visual_bounds=_profile_frame(1.0, 1.0).bounds(),
+                    ),
+                    rrb.Spatial2DView(
+                        origin="profiles/std",
+                        name="velocity-error std(h)",
+                        visual_bounds=_profile_frame(1.0, 1.0).bounds(),
+                    ),
                 ),
-                rrb.Tabs(*texts),
-                row_shares=[2, 2, 1],
             ),
         ),
-        rrb.TimePanel(timeline=FREE_LIFT_TIMELINE, state="collapsed"),
-        collapse_panels=False,
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="hidden"),
     )
 
 
@@ -487,12 +618,11 @@ def write_day_recording(data: DayData, path: str | Path) -> Path:
     rings, ring_alt = ellipse_rings(data)
 
     def log(rec: rr.RecordingStream) -> None:
-        synthetic_banner(rec, data.synthetic)
+        _log_summary(rec, data)
         _log_map(rec, data, colors, rings)
         _log_space(rec, data, colors, rings, ring_alt)
         _log_p_hat(rec, data, colors)
         _log_profiles(rec, data, colors)
-        _log_decisions(rec, data)
 
     rec = new_recording(f"day/{str(data.day.astype('datetime64[D]'))}", start_time=data.day)
     return save_recording(rec, path, blueprint=day_blueprint(data), log=log)

@@ -64,12 +64,37 @@ def read_decisions(path: Path) -> pd.DataFrame:
     return df.sort_values(["day", "lead_h"], ascending=[True, False]).reset_index(drop=True)
 
 
-def _outcome(values: pd.Series) -> np.ndarray:
-    """actual_success as 1.0 / 0.0 / NaN (CSV may hold True/False, 1/0 or empty)."""
-    text = values.astype(str).str.strip().str.lower()
+# --- decisions contract (DESIGN 4.4): outcome, usable, reason as the recordings take them
+OUTCOMES = ("success", "failure", "unknown", "pending")
+
+
+def outcome_labels(values: pd.Series) -> np.ndarray:
+    """actual_success as success | failure | unknown | pending; the older True/False (1/0)
+    columns read as success/failure and an empty cell as unknown."""
+    text = values.fillna("").astype(str).str.strip().str.lower()
+    text = text.replace({"true": "success", "1": "success", "1.0": "success"})
+    text = text.replace({"false": "failure", "0": "failure", "0.0": "failure"})
+    return np.where(text.isin(OUTCOMES), text, "unknown").astype(str)
+
+
+def usable_flags(rows: pd.DataFrame) -> np.ndarray:
+    """`usable` as 1.0 / 0.0, NaN where the column or the cell is absent."""
+    if "usable" not in rows:
+        return np.full(len(rows), np.nan)
+    text = rows["usable"].fillna("").astype(str).str.strip().str.lower()
     return np.select(
         [text.isin(["true", "1", "1.0"]), text.isin(["false", "0", "0.0"])], [1.0, 0.0], np.nan
     )
+
+
+def reasons(rows: pd.DataFrame) -> np.ndarray:
+    """`reason` as text, "" where the column or the cell is absent."""
+    if "reason" not in rows:
+        return np.full(len(rows), "", dtype=object).astype(str)
+    return rows["reason"].fillna("").astype(str).str.strip().to_numpy(dtype=str)
+
+
+# --- end of the decisions contract
 
 
 def _open_optimize(path: Path) -> xr.Dataset:
@@ -141,7 +166,9 @@ def day_data(
         p_hat=o["p_hat"].to_numpy(),
         p_good=o["p_good"].to_numpy(),
         decision=rows["decision"].to_numpy(dtype=str),
-        actual_success=_outcome(rows["actual_success"]),
+        reason=reasons(rows),
+        usable=usable_flags(rows),
+        actual_success=outcome_labels(rows["actual_success"]),
         stats_altitude_m=s["altitude"].values.astype(np.float64),
         std_east_m_s=s["std_east"].to_numpy(),
         std_north_m_s=s["std_north"].to_numpy(),
@@ -165,17 +192,19 @@ def campaign_data(
         out[di, li] = values
         return out
 
+    def place_text(values):
+        return place(np.asarray(values, dtype=object), np.full(grid.shape, "", dtype=object))
+
     table = pd.read_csv(_need(campaign_csv, "decide"))
     return CampaignData(
         days=days,
         leads_h=leads,
         p_opt=place(decisions["p_opt"].to_numpy(dtype=np.float64)),
         threshold=place(decisions["threshold"].to_numpy(dtype=np.float64)),
-        decision=place(
-            decisions["decision"].to_numpy(dtype=object), np.full(grid.shape, "", dtype=object)
-        ).astype(str),
-        actual_success=place(_outcome(decisions["actual_success"])),
-        campaign_table=table.to_string(index=False),
+        decision=place_text(decisions["decision"].to_numpy()).astype(str),
+        reason=place_text(reasons(decisions)).astype(str),
+        actual_success=place_text(outcome_labels(decisions["actual_success"])).astype(str),
+        post_flight=table,
         synthetic=synthetic,
     )
 
