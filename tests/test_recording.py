@@ -6,6 +6,7 @@ depend on the other stages; the end-to-end checks are in test_nightly.py / test_
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 import os
 import subprocess
@@ -21,9 +22,21 @@ from rerun.chunk import RrdReader
 from pipeline.config import load_config
 from pipeline.constants import R_EARTH_M
 from pipeline.errors import DataError, InputError
-from pipeline.recording.campaign import running_brier_score
+from pipeline.recording.campaign import (
+    BLOCK,
+    CampaignData,
+    campaign_range,
+    running_brier_score,
+    write_campaign_recording,
+)
 from pipeline.recording.common import recording_content
-from pipeline.recording.day import FREE_LIFT_TIMELINE, free_lift_index
+from pipeline.recording.day import (
+    ellipse_rings,
+    map_frame,
+    p_hat_frame,
+    write_day_recording,
+)
+from pipeline.recording.plot2d import nice_ticks
 from pipeline.report import Reporter
 from pipeline.stages import record
 from tests.conftest import config_toml
@@ -152,6 +165,17 @@ def test_one_recording_per_day_and_the_campaign(recorded):
     assert all(p.parent == cfg.out_dir / "recordings" and p.stat().st_size > 0 for p in paths)
 
 
+def blueprint_values(path: Path, component: str) -> list:
+    """Values of a component (e.g. "MapZoom:zoom") in the recording's default blueprint."""
+    reader = RrdReader(path)
+    out = []
+    for c in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        batch = c.to_record_batch()
+        if component in batch.schema.names:
+            out += batch.column(component).to_pylist()
+    return out
+
+
 def test_day_recording_entities_match_inputs(recorded):
     _, paths = recorded
     day = paths[0]
@@ -162,25 +186,135 @@ def test_day_recording_entities_match_inputs(recorded):
         )
         assert len(tracks) == len(LEADS_H) + 1  # one trajectory per lead plus the actual
     for lead in LEADS_H:
-        assert rows(day, f"/p_hat/fc-{lead:02d}") == FREE_LIFT.size
-    assert rows(day, "/decisions") == len(LEADS_H)
-    text = column(day, "/decisions", "TextLog:text")
-    assert [t[0].split(":")[0] for t in text] == [f"fc-{x:02d}" for x in LEADS_H]
-    assert {"/map/base", "/map/zones", "/space/zone", "/summary", "/info/data"} <= ents
+        strips = column(day, f"/p_hat/curves/fc-{lead:02d}", "LineStrips2D:strips", True)
+        assert len(strips[0][0]) == FREE_LIFT.size
+    assert {"/map/base", "/map/zones", "/map/grid", "/map/labels", "/space/zone"} <= ents
+    text = column(day, "/summary", "TextDocument:text", True)[0][0]
+    assert "SYNTHETIC WORLD" in text
+    # one table row per update, in lead order, each with its decision and both margins
+    table = [line for line in text.splitlines() if line.startswith("| fc-")]
+    assert [line.split("|")[1].strip() for line in table] == [f"fc-{x:02d}" for x in LEADS_H]
+    assert all("+30.0" in line and "+40.0" in line for line in table)
 
 
-def test_p_hat_values_and_marks(recorded):
-    _, paths = recorded
+def _plot_x(points, frame) -> np.ndarray:
+    """Plot units back to the data's x (percent for P_hat)."""
+    x0, x1 = frame.x_lim
+    return x0 + np.asarray(points)[:, 0] / frame.width * (x1 - x0)
+
+
+def test_p_hat_axis_reads_free_lift_in_percent(recorded):
+    """The curve sits over its free lift in percent, the ticks say so, the legend is right
+    of the frame and the view's bounds hold the whole frame with its labels."""
+    cfg, paths = recorded
     day = paths[1]  # second day
-    values = [v[0] for v in column(day, "/p_hat/fc-18", "Scalars:scalars")]
-    np.testing.assert_allclose(values, p_hat_curve(1, 1))
-    assert column(day, "/p_hat/fc-18", FREE_LIFT_TIMELINE) == free_lift_index(FREE_LIFT).tolist()
-    # f_opt at P_opt, f_bar_min and f_bar_max at p0; fc-30 has no f_bar_max (NaN) -> 2 marks
-    marks = [v[0] for v in column(day, "/p_hat/marks/fc-18", "Scalars:scalars")]
-    np.testing.assert_allclose(sorted(marks), sorted([0.5, p_hat_curve(1, 1).max(), 0.5]))
-    assert rows(day, "/p_hat/marks/fc-30") == 2
+    curve = np.array(column(day, "/p_hat/curves/fc-18", "LineStrips2D:strips", True)[0][0])
+    frame = p_hat_frame(FREE_LIFT)
+    assert frame.x_lim == pytest.approx((6.0, 25.0))
+    np.testing.assert_allclose(_plot_x(curve, frame), 100 * FREE_LIFT, atol=1e-9)
+    np.testing.assert_allclose(-curve[:, 1] / frame.height, p_hat_curve(1, 1))
+    # the f_opt dot: at 100 f_opt percent and P_opt
+    dot = np.array(column(day, "/p_hat/f_opt/fc-18", "Points2D:positions", True)[0])
     f_opt = FREE_LIFT[p_hat_curve(1, 1).argmax()]
-    assert round(f_opt * 1e4) in column(day, "/p_hat/marks/fc-18", FREE_LIFT_TIMELINE)
+    assert _plot_x(dot, frame)[0] == pytest.approx(100 * f_opt)
+    # tick labels read "10 %" ... and stand at those percents
+    ticks = column(day, "/p_hat/ticks", "Points2D:labels", True)[0]
+    where = np.array(column(day, "/p_hat/ticks", "Points2D:positions", True)[0])
+    pct = [(t, x) for t, x in zip(ticks, _plot_x(where, frame), strict=True) if t.endswith(" %")]
+    assert [t for t, _ in pct] == ["10 %", "15 %", "20 %", "25 %"]
+    np.testing.assert_allclose([x for _, x in pct], [10, 15, 20, 25])
+    # legend right of every curve point; bounds hold frame, labels and legend
+    legend = np.array(column(day, "/p_hat/legend", "Points2D:positions", True)[0])
+    assert legend[:, 0].min() > curve[:, 0].max()
+    (bounds,) = [
+        b for b in blueprint_values(day, "VisualBounds2D:range") if b[0]["x_range"][1] > 100
+    ]
+    x_range, y_range = bounds[0]["x_range"], bounds[0]["y_range"]
+    assert x_range[0] < where[:, 0].min() and x_range[1] > legend[:, 0].max()
+    assert y_range[0] < where[:, 1].min() and y_range[1] > where[:, 1].max()
+
+
+def test_nice_ticks():
+    np.testing.assert_allclose(nice_ticks(6.0, 20.0, 8), [6, 8, 10, 12, 14, 16, 18, 20])
+    np.testing.assert_allclose(nice_ticks(0.0, 1.0, 5), [0, 0.25, 0.5, 0.75, 1.0])
+    assert str(nice_ticks(0.0, 4.0, 5)[0]) == "0.0"  # not "-0.0"
+
+
+def test_map_opens_on_the_flight(recorded):
+    """The blueprint's zoom shows the whole flight (zone, tracks, ellipses) in the map view,
+    not much more, and the grid spans exactly the framed extent (the viewer centres on it)."""
+    cfg, paths = recorded
+    decisions = record.read_decisions(cfg.out_dir / "decisions.csv")
+    with (
+        xr.open_dataset(cfg.out_dir / "optimize.nc") as opt,
+        xr.open_dataset(cfg.out_dir / "error_stats.nc") as stats,
+    ):
+        data = record.day_data(cfg, DAYS[0], decisions, opt, stats)
+    rings, _ = ellipse_rings(data)
+    frame = map_frame(data, rings)
+    (zoom,) = blueprint_values(paths[0], "MapZoom:zoom")
+    assert zoom[0] == pytest.approx(frame.zoom)
+    (lat0, lat1), (lon0, lon1) = frame.visible()
+    flight = np.vstack(
+        [np.concatenate(rings[i]) for i in range(len(LEADS_H))]
+        + [
+            np.stack([data.lat_pred_deg.ravel(), data.lon_pred_deg.ravel()], axis=-1),
+            np.array([[39.93, 9.70]]),
+        ]
+    )
+    flight = flight[np.isfinite(flight).all(axis=1)]
+    assert flight[:, 0].min() > lat0 and flight[:, 0].max() < lat1
+    assert flight[:, 1].min() > lon0 and flight[:, 1].max() < lon1
+    # and fills it: half a zoom level closer, the flight no longer fits
+    (a0, a1), (b0, b1) = dataclasses.replace(frame, zoom=frame.zoom + 0.5).visible()
+    inside = (flight[:, 0].min() > a0) & (flight[:, 0].max() < a1)
+    assert not (inside & (flight[:, 1].min() > b0) & (flight[:, 1].max() < b1))
+    lines = column(paths[0], "/map/grid", "GeoLineStrings:line_strings", True)[0]
+    grid = np.vstack([np.array(line) for line in lines])
+    np.testing.assert_allclose(grid.min(axis=0), [frame.lat_lim[0], frame.lon_lim[0]])
+    np.testing.assert_allclose(grid.max(axis=0), [frame.lat_lim[1], frame.lon_lim[1]])
+    labels = np.vstack(
+        [
+            np.array(s)
+            for s in column(paths[0], "/map/labels", "GeoLineStrings:line_strings", True)[0]
+        ]
+    )
+    assert labels[:, 0].min() >= frame.lat_lim[0] and labels[:, 1].max() <= frame.lon_lim[1]
+
+
+def test_no_data_update_in_the_day_recording(recorded, tmp_path):
+    """A no-data update: its row says so with its reason, no curve, its legend entry greyed."""
+    cfg, _ = recorded
+    decisions = record.read_decisions(cfg.out_dir / "decisions.csv")
+    with (
+        xr.open_dataset(cfg.out_dir / "optimize.nc") as opt,
+        xr.open_dataset(cfg.out_dir / "error_stats.nc") as stats,
+    ):
+        data = record.day_data(cfg, DAYS[0], decisions, opt, stats)
+    nan = np.full(data.p_hat.shape[1], np.nan)
+    data = dataclasses.replace(
+        data,
+        decision=np.array(["no-data", "board", "confirm"]),
+        reason=np.array(["fc-30 run not disseminated before 03:00 UTC", "", ""]),
+        usable=np.array([0.0, 1.0, 1.0]),
+        p_opt=np.array([np.nan, *data.p_opt[1:]]),
+        p_hat=np.vstack([nan, data.p_hat[1:]]),
+        lat_pred_deg=np.vstack([np.full(ALT_M.size, np.nan), data.lat_pred_deg[1:]]),
+        actual_success=np.array(["unknown", "pending", "success"]),
+    )
+    path = write_day_recording(data, tmp_path / "day.rrd")
+    text = column(path, "/summary", "TextDocument:text", True)[0][0]
+    row = next(line for line in text.splitlines() if line.startswith("| fc-30"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1:5] == ["**NO**", "-", "0.600", "**NO-DATA**"] and cells[-1] == "unknown"
+    assert "fc-30 no-data: fc-30 run not disseminated before 03:00 UTC" in text
+    assert "/p_hat/curves/fc-30" not in entities(path)
+    assert "/map/predicted/fc-30" not in entities(path)
+    assert column(path, "/p_hat/legend", "Points2D:labels", True)[0][:3] == [
+        "fc-30 no data",
+        "fc-18",
+        "fc-06",
+    ]
 
 
 def test_trajectory_drops_the_altitudes_it_did_not_reach(recorded):
@@ -212,6 +346,15 @@ def test_ellipses_follow_eq12(recorded):
     assert east_km == pytest.approx(3.4393 * STD_EAST * t_h / 1e3 / scale, rel=1e-4)
 
 
+def states(path: Path, entity: str) -> list:
+    """(day, state) of a lane, the clears between the days' blocks left out."""
+    out = []
+    for c in RrdReader(path).stream().filter(content=entity, is_static=False).to_chunks():
+        batch = c.to_record_batch().to_pylist()
+        out += [(r["day"], r["StateChange:state"]) for r in batch]
+    return sorted((d, s[0]) for d, s in out if s)
+
+
 def test_campaign_timeline_and_brier(recorded):
     _, paths = recorded
     camp = paths[-1]
@@ -219,12 +362,71 @@ def test_campaign_timeline_and_brier(recorded):
     for lead in LEADS_H:
         assert rows(camp, f"/p_opt/fc-{lead:02d}") == len(DAYS)
         days |= set(column(camp, f"/p_opt/fc-{lead:02d}", "day"))
+        # one block a day: the state at launch, cleared BLOCK later
+        assert rows(camp, f"/decision/fc-{lead:02d}") == 2 * len(DAYS)
     assert len(days) == len(DAYS)
+    assert [s for _, s in states(camp, "/outcome/fc-06")] == ["success", "failure", "success"]
     assert rows(camp, "/decisions") == len(DAYS) * len(LEADS_H)
     brier = [v[0] for v in column(camp, "/brier/fc-06", "Scalars:scalars")]
     p = np.array([p_hat_curve(i, 2).max() for i in range(3)])
     o = np.array([1.0, 0.0, 1.0])
     np.testing.assert_allclose(brier, np.cumsum((p - o) ** 2) / np.arange(1, 4))
+
+
+def test_campaign_views_open_on_the_whole_campaign(recorded):
+    """Every time axis of the blueprint spans the first launch to past the last day's block."""
+    _, paths = recorded
+    ranges = blueprint_values(paths[-1], "TimeAxis:view_range")
+    assert len(ranges) == 4  # two lane views, two plots
+    first = np.datetime64(f"{DAYS[0]}T06:00", "ns").astype(np.int64)
+    last = (np.datetime64(f"{DAYS[-1]}T06:00", "ns") + BLOCK).astype(np.int64)
+    for (r,) in ranges:  # absolute times [ns]
+        assert r["start"] < first and r["end"] > last
+    start, end = campaign_range(np.array([np.datetime64("2007-01-15T06:00", "ns")] * 2))
+    assert end - start > np.timedelta64(1, "D")  # one day is still a range, not a point
+
+
+def campaign_with_gaps() -> CampaignData:
+    """Three days, two leads: a no-data update, unknown and pending outcomes."""
+    days = np.datetime64("2007-01-15T06:00", "ns") + np.arange(3) * np.timedelta64(1, "D")
+    return CampaignData(
+        days=days,
+        leads_h=np.array([30, 6]),
+        p_opt=np.array([[0.7, 0.9], [np.nan, 0.2], [0.4, 0.6]]),
+        threshold=np.full((3, 2), 0.5),
+        decision=np.array([["confirm", "confirm"], ["no-data", "stop"], ["board", "confirm"]]),
+        reason=np.array([["", ""], ["fc-30 run missing from the archive", ""], ["", ""]]),
+        actual_success=np.array(
+            [["success", "failure"], ["unknown", "unknown"], ["pending", "pending"]]
+        ),
+        post_flight=pd.DataFrame(
+            {"update": ["last"], "decision": ["confirm"], "match_rate": [0.5], "synthetic": [1]}
+        ),
+        synthetic=False,
+    )
+
+
+def test_no_data_and_unknown_outcomes_in_the_campaign(tmp_path):
+    data = campaign_with_gaps()
+    path = write_campaign_recording(data, tmp_path / "campaign.rrd")
+    lane = states(path, "/decision/fc-30")
+    assert [s for _, s in lane] == ["confirm", "no-data", "board"]
+    assert np.datetime64(lane[1][0], "ns") == data.days[1]
+    assert [s for _, s in states(path, "/outcome/fc-06")] == ["failure", "unknown", "pending"]
+    # the no-data day leaves a gap in P_opt (NaN breaks the line) and is logged with why
+    p_opt = [v[0] for v in column(path, "/p_opt/fc-30", "Scalars:scalars")]
+    assert np.isnan(p_opt[1]) and p_opt[0] == 0.7
+    log = column(path, "/decisions", "TextLog:text")
+    assert "fc-30: no-data  P_opt=- threshold=0.500  outcome=unknown  (fc-30 run missing" in (
+        " ".join(t[0] for t in log)
+    )
+    summary = column(path, "/summary", "TextDocument:text", True)[0][0]
+    assert "2007-01-16 fc-30: fc-30 run missing from the archive" in summary
+    assert "| fc-30 | 0.500 | 1 | 1 | 0 | 1 | 1 | 0 | 1 | 1 |" in summary
+    assert "real data" in summary and "SYNTHETIC" not in summary
+    # Brier on known outcomes only: fc-06 has one (day 1, failure, P_opt 0.9)
+    brier = [v[0] for v in column(path, "/brier/fc-06", "Scalars:scalars")]
+    np.testing.assert_allclose(brier, [0.81, 0.81, 0.81])
 
 
 def test_running_brier_score_skips_unknown_outcomes():
@@ -277,11 +479,20 @@ def test_missing_trajectory_variable_is_a_data_error(recorded, tmp_path):
         record.run(cfg.with_out(out2), Reporter(-1))
 
 
-def test_not_synthetic_has_no_banner(tmp_path):
+def test_not_synthetic_is_labelled_real(tmp_path):
     cfg = load_config(write_outputs(tmp_path, synthetic=False))
     paths = record.run(cfg, Reporter(-1), day=DAYS[0])
-    assert "/info/data" not in entities(paths[0])
-    assert "SYNTHETIC" not in column(paths[0], "/summary", "TextDocument:text", True)[0][0]
+    text = column(paths[0], "/summary", "TextDocument:text", True)[0][0]
+    assert "SYNTHETIC" not in text and "real data" in text
+
+
+def test_outcome_and_usable_columns_of_decisions():
+    """actual_success: the contract's words, the older booleans, empty cells."""
+    labels = record.outcome_labels(pd.Series([True, "False", "pending", "unknown", None, "1"]))
+    assert labels.tolist() == ["success", "failure", "pending", "unknown", "unknown", "success"]
+    usable = record.usable_flags(pd.DataFrame({"usable": [True, False, None]}))
+    np.testing.assert_array_equal(usable, [1.0, 0.0, np.nan])
+    assert np.isnan(record.usable_flags(pd.DataFrame({"x": [1]}))).all()
 
 
 def rerun_cli(*args: str, home: Path) -> subprocess.CompletedProcess:

@@ -395,14 +395,14 @@ def _legend_colors(data: DayData, colors: np.ndarray) -> np.ndarray:
     return np.where(_has_data(data)[:, None], colors, np.array(NO_DATA_COLOR, dtype=np.uint8))
 
 
-def p_hat_frame(data: DayData) -> PlotFrame:
-    """P_hat 0..1 over the free-lift grid, in percent."""
-    f = 100 * data.free_lift
+def p_hat_frame(free_lift) -> PlotFrame:
+    """P_hat 0..1 over the free-lift grid [-], in percent."""
+    f = 100 * np.asarray(free_lift, dtype=np.float64)
     return PlotFrame((float(f[0]), float(f[-1])), (0.0, 1.0), 2.0 * PLOT_HEIGHT, PLOT_HEIGHT, 26.0)
 
 
 def _log_p_hat(rec: rr.RecordingStream, data: DayData, colors: np.ndarray) -> None:
-    frame = p_hat_frame(data)
+    frame = p_hat_frame(data.free_lift)
     x_ticks = nice_ticks(*frame.x_lim, target=8)
     log_axes(
         rec,
@@ -590,7 +590,7 @@ def day_blueprint(data: DayData) -> rrb.Blueprint:
                 rrb.Spatial2DView(
                     origin="p_hat",
                     name=f"P_hat against free lift, per forecast update{tag}",
-                    visual_bounds=p_hat_frame(data).bounds(),
+                    visual_bounds=p_hat_frame(data.free_lift).bounds(),
                 ),
                 rrb.Horizontal(
                     rrb.Spatial2DView(
