@@ -235,7 +235,7 @@ def campaign_blueprint(data: CampaignData) -> rrb.Blueprint:
                         contents=["/p_opt/**", "/threshold/**"],
                         name="P_opt (thick) and threshold (thin) per update",
                         axis_x=axis,
-                        axis_y=rrb.ScalarAxis(range=(0.0, 1.0)),
+                        axis_y=rrb.ScalarAxis(range=(0.0, 1.03)),
                         plot_legend=rrb.PlotLegend(corner="RightTop"),
                     ),
                     rrb.TimeSeriesView(
@@ -298,7 +298,8 @@ def write_campaign_recording(data: CampaignData, path: str | Path) -> Path:
                 f"threshold/{name}",
                 days,
                 data.threshold[:, j],
-                rr.SeriesLines(names=f"threshold {name}", colors=c, widths=0.75),
+                # one name for all: the plot's legend groups them in one entry
+                rr.SeriesLines(names="thresholds (thin)", colors=c, widths=0.75),
             )
             _series(
                 rec,

@@ -467,7 +467,7 @@ def _log_p_hat(rec: rr.RecordingStream, data: DayData, colors: np.ndarray) -> No
 
 
 def _profile_frame(top_km: float, x_max: float) -> PlotFrame:
-    return PlotFrame((0.0, x_max), (0.0, top_km), 0.8 * PLOT_HEIGHT, PLOT_HEIGHT, 17.0)
+    return PlotFrame((0.0, x_max), (0.0, top_km), 0.8 * PLOT_HEIGHT, PLOT_HEIGHT, 20.0)
 
 
 def _zone_lines(frame: PlotFrame, data: DayData) -> list[np.ndarray]:
