@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import xarray as xr
+from HersheyFonts import HersheyFonts
 from rerun.chunk import RrdReader
 
 from pipeline.config import load_config
@@ -36,6 +37,7 @@ from pipeline.recording.day import (
     p_hat_frame,
     write_day_recording,
 )
+from pipeline.recording.geomap import TEXT_PX, TILE_PX, fit_map, text_strokes
 from pipeline.recording.plot2d import nice_ticks
 from pipeline.report import Reporter
 from pipeline.stages import record
@@ -524,3 +526,19 @@ def test_day_missing_from_optimize_is_a_data_error(recorded, tmp_path):
         ds.isel(day=[0, 1]).to_netcdf(out2 / "optimize.nc")
     with pytest.raises(DataError, match="day 2007-01-17 .* missing; rerun optimize"):
         record.run(cfg.with_out(out2), Reporter(-1))
+
+
+def test_map_text_is_text_px_high_on_screen():
+    """The strokes of a capital are TEXT_PX high in Web Mercator pixels at the frame's zoom,
+    and as wide as the font draws them (latitudes scaled by cos(lat), Mercator conformal)."""
+    frame = fit_map([39.0, 40.5], [9.0, 11.5], (770.0, 520.0))
+    pts = np.concatenate(text_strokes("H", 40.0, 10.0, frame))
+    px_per_rad = TILE_PX * 2.0**frame.zoom / (2 * np.pi)
+    merc = np.log(np.tan(np.pi / 4 + np.radians(pts[:, 0]) / 2))
+    height_px = np.ptp(merc) * px_per_rad
+    width_px = np.ptp(np.radians(pts[:, 1])) * px_per_rad
+    assert height_px == pytest.approx(TEXT_PX, rel=0.01)
+    font = HersheyFonts()
+    font.load_default_font("futural")
+    font = np.concatenate([np.array(s) for s in font.strokes_for_text("H")])
+    assert width_px / height_px == pytest.approx(np.ptp(font[:, 0]) / np.ptp(font[:, 1]), rel=0.01)

@@ -21,7 +21,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from pipeline.recording.common import new_recording, save_recording, send_series
-from pipeline.recording.day import DECISION_LEVEL, NO_DATA_COLOR, lead_colors
+from pipeline.recording.day import NO_DATA_COLOR, lead_colors
 
 DAY_TIMELINE = "day"
 DECISIONS = ("confirm", "board", "stop", "no-data")
@@ -32,6 +32,12 @@ OUTCOME_COLORS = ((40, 170, 70), (215, 45, 45), NO_DATA_COLOR, (150, 110, 200))
 OUTCOME_LABELS = ("ok", "x", "?", "...")
 BLOCK = np.timedelta64(18, "h")
 """Length of a day's block in the lanes (the rest of the day is a gap between blocks)."""
+DECISION_LEVEL = {
+    "confirm": rr.TextLogLevel.INFO,
+    "board": rr.TextLogLevel.WARN,
+    "stop": rr.TextLogLevel.ERROR,
+    "no-data": rr.TextLogLevel.ERROR,
+}
 LEGEND_ROOM = 0.2
 """Room right of the last day for the plots' legends, as a fraction of the campaign."""
 

@@ -43,12 +43,6 @@ from pipeline.stats.dispersion import dispersion_ellipse, ellipse_polygon
 
 EXTRA_ELLIPSE_ALTITUDES_M = (5000.0, 10000.0, 15000.0)
 """Ellipses are drawn at h1, h2 and (the grid altitudes nearest to) these. [m]"""
-DECISION_LEVEL = {
-    "confirm": rr.TextLogLevel.INFO,
-    "board": rr.TextLogLevel.WARN,
-    "stop": rr.TextLogLevel.ERROR,
-    "no-data": rr.TextLogLevel.ERROR,
-}
 ACTUAL_COLOR = (230, 40, 40)
 ZONE_COLOR = (40, 160, 60)
 BASE_COLOR = (235, 235, 235)
@@ -466,8 +460,15 @@ def _log_p_hat(rec: rr.RecordingStream, data: DayData, colors: np.ndarray) -> No
     )
 
 
-def _profile_frame(top_km: float, x_max: float) -> PlotFrame:
-    return PlotFrame((0.0, x_max), (0.0, top_km), 0.8 * PLOT_HEIGHT, PLOT_HEIGHT, 20.0)
+def profile_frames(data: DayData) -> tuple[PlotFrame, PlotFrame]:
+    """Frames of P_good(h) (0..1) and std(h) (0 to the largest std, rounded up), both from
+    the ground to the top of the altitude grids [km]."""
+    top_km = float(max(data.altitude_m[-1], data.stats_altitude_m[-1])) / 1e3
+    std_max = np.nanmax([np.nanmax(data.std_east_m_s), np.nanmax(data.std_north_m_s)])
+    return tuple(
+        PlotFrame((0.0, x_max), (0.0, top_km), 0.8 * PLOT_HEIGHT, PLOT_HEIGHT, 20.0)
+        for x_max in (1.0, float(np.ceil(max(std_max, 1e-3))))
+    )
 
 
 def _zone_lines(frame: PlotFrame, data: DayData) -> list[np.ndarray]:
@@ -531,32 +532,29 @@ def _log_profile(
 
 
 def _log_profiles(rec: rr.RecordingStream, data: DayData, colors: np.ndarray) -> None:
-    top_km = float(max(data.altitude_m[-1], data.stats_altitude_m[-1])) / 1e3
-    frame = _profile_frame(top_km, 1.0)
+    p_good, std = profile_frames(data)
     alt_km = data.altitude_m / 1e3
     _log_profile(
         rec,
         "profiles/p_good",
         data,
         colors,
-        frame,
+        p_good,
         "P_good at f_opt",
-        [[frame.points(data.p_good[i], alt_km)] for i in range(len(data.leads_h))],
+        [[p_good.points(data.p_good[i], alt_km)] for i in range(len(data.leads_h))],
         [1.5],
         [],
     )
-    std_max = np.nanmax([np.nanmax(data.std_east_m_s), np.nanmax(data.std_north_m_s)])
-    frame = _profile_frame(top_km, float(np.ceil(max(std_max, 1e-3))))
     s_km = data.stats_altitude_m / 1e3
     _log_profile(
         rec,
         "profiles/std",
         data,
         colors,
-        frame,
+        std,
         "std of velocity error [m/s]",
         [
-            [frame.points(data.std_east_m_s[i], s_km), frame.points(data.std_north_m_s[i], s_km)]
+            [std.points(data.std_east_m_s[i], s_km), std.points(data.std_north_m_s[i], s_km)]
             for i in range(len(data.leads_h))
         ],
         [1.8, 0.7],
@@ -576,6 +574,7 @@ def day_blueprint(data: DayData) -> rrb.Blueprint:
     tag = " - SYNTHETIC" if data.synthetic else ""
     day = str(data.day.astype("datetime64[D]"))
     zoom = map_frame(data, ellipse_rings(data)[0]).zoom
+    p_good, std = profile_frames(data)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
@@ -596,12 +595,12 @@ def day_blueprint(data: DayData) -> rrb.Blueprint:
                     rrb.Spatial2DView(
                         origin="profiles/p_good",
                         name="P_good(h) at f_opt",
-                        visual_bounds=_profile_frame(1.0, 1.0).bounds(),
+                        visual_bounds=p_good.bounds(),
                     ),
                     rrb.Spatial2DView(
                         origin="profiles/std",
                         name="velocity-error std(h)",
-                        visual_bounds=_profile_frame(1.0, 1.0).bounds(),
+                        visual_bounds=std.bounds(),
                     ),
                 ),
             ),
