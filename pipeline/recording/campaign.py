@@ -26,7 +26,7 @@ from pipeline.recording.day import NO_DATA_COLOR, lead_colors
 DAY_TIMELINE = "day"
 DECISIONS = ("confirm", "board", "stop", "no-data")
 DECISION_COLORS = ((40, 170, 70), (225, 165, 30), (215, 45, 45), NO_DATA_COLOR)
-DECISION_LABELS = ("C", "B", "S", "ND")
+DECISION_LABELS = ("C", "B", "S", "N")
 OUTCOMES = ("success", "failure", "unknown", "pending")
 OUTCOME_COLORS = ((40, 170, 70), (215, 45, 45), NO_DATA_COLOR, (150, 110, 200))
 OUTCOME_LABELS = ("ok", "x", "?", "...")
@@ -226,7 +226,7 @@ def campaign_blueprint(data: CampaignData) -> rrb.Blueprint:
             rrb.Vertical(
                 rrb.StateTimelineView(
                     origin="decision",
-                    name="Decision per forecast update: C confirm, B board, S stop, ND no data"
+                    name="Decision per forecast update: C confirm, B board, S stop, N no data"
                     + tag,
                     time_view=axis,
                 ),

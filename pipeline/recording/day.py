@@ -51,9 +51,12 @@ MAP_TEXT_COLOR = (200, 200, 200)
 NO_DATA_COLOR = (110, 110, 110)
 NOTE_COLOR = (170, 170, 170)
 TABLE_SHARE = 0.37
-"""Height share of the decision table in the left column (the map takes the rest)."""
-MAP_VIEW_PX = (770.0, 520.0)
-"""The map view's size in the default layout at 1600x1000 px (the zoom fits the flight in it)."""
+"""Height share of the decision table in the left column (the map takes the rest), plus
+NOTE_SHARE per line of notes (updates without data) below the table."""
+NOTE_SHARE = 0.026
+LEFT_COLUMN_PX = (770.0, 890.0)
+"""Room for the left column's views in the default layout at 1600x1000 px (window less
+the viewer's top bar, borders and tab bars), measured on rendered screenshots."""
 PLOT_HEIGHT = 50.0
 """Height of every plot frame in plot units (2-D views keep the aspect ratio)."""
 
@@ -199,6 +202,18 @@ def summary_markdown(data: DayData) -> str:
     )
 
 
+def table_share(data: DayData) -> float:
+    """The table's height share: room for its rows and a line per note below it."""
+    notes = sum(bool(str(r).strip()) for r in data.reason)
+    return min(TABLE_SHARE + NOTE_SHARE * notes, 0.55)
+
+
+def map_view_px(data: DayData) -> tuple[float, float]:
+    """The map view's size in the default layout (what the zoom must fit). [px]"""
+    width, height = LEFT_COLUMN_PX
+    return width, height * (1.0 - table_share(data)) - 40.0
+
+
 def map_frame(data: DayData, rings) -> MapFrame:
     """The map's opening frame: base, zones, every trajectory and ellipse, padded."""
     lat = [data.site_lat_deg, data.lat_pred_deg.ravel(), data.lat_actual_deg]
@@ -210,7 +225,7 @@ def map_frame(data: DayData, rings) -> MapFrame:
         for r in lead_rings:
             lat.append(r[:, 0])
             lon.append(r[:, 1])
-    return fit_map(np.hstack(lat), np.hstack(lon), MAP_VIEW_PX)
+    return fit_map(np.hstack(lat), np.hstack(lon), map_view_px(data))
 
 
 def map_text(frame: MapFrame, data: DayData) -> list[np.ndarray]:
@@ -583,7 +598,7 @@ def day_blueprint(data: DayData) -> rrb.Blueprint:
                     rrb.MapView(origin="map", name=f"Map {day}{tag}", zoom=zoom),
                     rrb.Spatial3DView(origin="space", name=f"3-D east/north/up km{tag}"),
                 ),
-                row_shares=[TABLE_SHARE, 1.0 - TABLE_SHARE],
+                row_shares=[table_share(data), 1.0 - table_share(data)],
             ),
             rrb.Vertical(
                 rrb.Spatial2DView(
