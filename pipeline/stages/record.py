@@ -19,7 +19,7 @@ import xarray as xr
 
 from pipeline.errors import DataError, InputError
 from pipeline.io.manifest import update_manifest
-from pipeline.io.products import outcome_value, read_decisions_csv
+from pipeline.io.products import read_decisions_csv
 from pipeline.outputs import (
     CAMPAIGN_NAME,
     CAMPAIGN_RECORDING,
@@ -131,7 +131,9 @@ def day_data(
         p_hat=o["p_hat"].to_numpy(),
         p_good=o["p_good"].to_numpy(),
         decision=rows["decision"].to_numpy(dtype=str),
-        actual_success=outcome_value(rows["actual_success"]),
+        reason=rows["reason"].to_numpy(dtype=str),
+        usable=rows["usable"].to_numpy(dtype=np.float64),
+        actual_success=rows["actual_success"].to_numpy(dtype=str),
         stats_altitude_m=s["altitude"].values.astype(np.float64),
         std_east_m_s=s["std_east"].to_numpy(),
         std_north_m_s=s["std_north"].to_numpy(),
@@ -158,17 +160,19 @@ def campaign_data(
         out[di, li] = values
         return out
 
+    def place_text(values):
+        return place(np.asarray(values, dtype=object), np.full(grid.shape, "", dtype=object))
+
     table = pd.read_csv(_need(campaign_csv, "decide"))
     return CampaignData(
         days=days,
         leads_h=leads,
         p_opt=place(decisions["p_opt"].to_numpy(dtype=np.float64)),
         threshold=place(decisions["threshold"].to_numpy(dtype=np.float64)),
-        decision=place(
-            decisions["decision"].to_numpy(dtype=object), np.full(grid.shape, "", dtype=object)
-        ).astype(str),
-        actual_success=place(outcome_value(decisions["actual_success"])),
-        campaign_table=table.to_string(index=False),
+        decision=place_text(decisions["decision"].to_numpy()).astype(str),
+        reason=place_text(decisions["reason"].to_numpy()).astype(str),
+        actual_success=place_text(decisions["actual_success"].to_numpy()).astype(str),
+        post_flight=table,
         synthetic=synthetic,
     )
 
