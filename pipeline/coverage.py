@@ -63,14 +63,20 @@ def analysis_availability(launch_s, top_s, ana) -> np.ndarray:
     )
 
 
+def run_axes(fc) -> tuple[np.ndarray, np.ndarray]:
+    """(init times [s since 1970], steps [s]) of a canonical forecast dataset."""
+    steps_s = fc["step"].values.astype("timedelta64[ns]").astype(np.int64) / 1e9
+    return to_seconds(fc["init"].values), steps_s
+
+
 def forecast_availability(launch_s, top_s, fc, leads_h) -> tuple[np.ndarray, dict]:
     """Per (day, lead) "" or why run "fc-LL" cannot fly the ascent, and the inits per lead.
 
-    Returns (reason (n, L) object array, {lead: init times (n,) [s]}); the init of a missing
-    run is the one the rule names (on the data's init hours), so it can still be reported.
+    fc: a canonical forecast dataset, or its :func:`run_axes`. Returns (reason (n, L) object
+    array, {lead: init times (n,) [s]}); the init of a missing run is the one the rule names
+    (on the data's init hours), so it can still be reported.
     """
-    init_all = to_seconds(fc["init"].values)
-    steps_s = fc["step"].values.astype("timedelta64[ns]").astype(np.int64) / 1e9
+    init_all, steps_s = fc if isinstance(fc, tuple) else run_axes(fc)
     reason = np.full((launch_s.size, len(leads_h)), "", dtype=object)
     inits = {}
     for j, lead in enumerate(leads_h):

@@ -61,3 +61,17 @@ def reference_ascent(cfg: Config, altitude_m: np.ndarray):
         return reference_profile(cfg.balloon, altitude_m, cfg.site.altitude_m)
     except ValueError as err:
         raise ConfigError(f"{cfg.path}: balloon: {err}") from None
+
+
+def slowest_flight_s(cfg: Config) -> float:
+    """Duration of the slowest ascent the config allows (free_lift_min) to the top of the
+    grid, t_h_hat / k (Eq. 11), the window a day's data must cover. [s]"""
+    from pipeline.balloon.ascent import scale_factor
+
+    b = cfg.balloon
+    profile = reference_ascent(cfg, altitude_grid(cfg.stats, cfg.site.altitude_m))
+    try:
+        k = float(scale_factor(b.free_lift_min, b.reference_free_lift, b))
+    except ValueError as err:
+        raise ConfigError(f"{cfg.path}: balloon: {err}") from None
+    return float(np.ceil(np.nanmax(profile.t_h_s) / k))

@@ -71,6 +71,27 @@ def test_covered_days_need_every_lead(small_cfg):
     assert covered_days(small_cfg, inits[inits != np.datetime64("2007-01-15T12")], steps).size == 1
 
 
+def test_covered_days_follow_the_coverage_rule(small_cfg):
+    """Issue 14 item 6: one rule with pipeline.coverage: "fc-LL" is the latest run at or
+    before launch - LL (here daily 00 UTC runs serve every lead) and its steps must cover the
+    flight, not only the launch instant."""
+    inits = np.arange(
+        np.datetime64("2007-01-13T00"), np.datetime64("2007-01-17T01"), np.timedelta64(24, "h")
+    )
+    steps = np.arange(0, 49, 3).astype("timedelta64[h]")
+    days = covered_days(small_cfg, inits, steps, flight_s=2 * 3600.0)
+    assert days.astype("datetime64[D]").tolist() == [
+        dt.date(2007, 1, 15),
+        dt.date(2007, 1, 16),
+        dt.date(2007, 1, 17),
+    ]
+    # fc-30 and fc-18 of a 06 UTC launch are the 00 UTC run of the day before: the launch is
+    # at step 30 h, the flight ends at 32 h; steps to 30 h cover the launch, not the flight
+    short = covered_days(small_cfg, inits, steps[steps <= np.timedelta64(30, "h")], 2 * 3600.0)
+    assert short.size == 0
+    assert covered_days(small_cfg, inits, steps, flight_s=20 * 3600.0).size == 0
+
+
 # ------------------------------------------------------------------------------ the lock
 
 

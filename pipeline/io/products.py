@@ -1,29 +1,227 @@
 """Readers of the stage outputs (DESIGN 4.4): one place that opens every file a stage wrote.
 
 Every reader names the file in its errors; a missing upstream file is one message,
-``PATH: not found; run `balloon-pipeline STAGE` first`` (InputError, exit 2).
+``PATH: not found; run `balloon-pipeline STAGE` first`` (InputError, exit 2). ``is_synthetic``
+is the one rule for "are these data synthetic?" (the config, or any file's ``synthetic``
+attribute, read by :func:`synthetic_flag`).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import xarray as xr
 
 from pipeline.errors import DataError, InputError
-from pipeline.outputs import FAILURE, SUCCESS
+from pipeline.outputs import (
+    CAMPAIGN_NAME,
+    DECISIONS_NAME,
+    ERROR_STATS_NAME,
+    FAILURE,
+    HISTORY_NAME,
+    OPTIMIZE_NAME,
+    SUCCESS,
+    THRESHOLDS_NAME,
+    TRAJECTORIES_NAME,
+)
 
+ACTUAL = "actual"
+"""The source of trajectories.nc the others are compared with."""
+STAGE_OF = {
+    TRAJECTORIES_NAME: "build-db",
+    ERROR_STATS_NAME: "fit-stats",
+    THRESHOLDS_NAME: "indices",
+    OPTIMIZE_NAME: "optimize",
+    DECISIONS_NAME: "optimize",
+    HISTORY_NAME: "optimize",
+    CAMPAIGN_NAME: "decide",
+}
+"""Which stage writes each file (for the message of a missing one)."""
+FALSE_WORDS = ("", "0", "0.0", "false", "no", "off", "none")
+STAT_NAMES = ("mean_east", "std_east", "mean_north", "std_north")
 LEGACY_OUTCOME = {"true": SUCCESS, "1": SUCCESS, "1.0": SUCCESS}
 LEGACY_OUTCOME |= {"false": FAILURE, "0": FAILURE, "0.0": FAILURE}
 """Outcomes as earlier versions wrote them (True/False, 1/0)."""
 
 
-def need(path: Path, stage: str) -> Path:
-    """``path``, or InputError naming the stage that writes it."""
+def need(path: Path) -> Path:
+    """``path``, or InputError naming the stage that writes it (STAGE_OF)."""
     if not path.exists():
-        raise InputError(f"{path}: not found; run `balloon-pipeline {stage}` first")
+        raise InputError(f"{path}: not found; run `balloon-pipeline {STAGE_OF[path.name]}` first")
     return path
+
+
+def synthetic_flag(value) -> bool:
+    """A ``synthetic`` attribute as a boolean: words and numbers, 0/false/no/off/none false."""
+    if isinstance(value, bytes):
+        value = value.decode(errors="replace")
+    if isinstance(value, str):
+        return value.strip().lower() not in FALSE_WORDS
+    return bool(np.nan_to_num(np.asarray(value, dtype=float)).any())
+
+
+def is_synthetic(cfg, *attrs) -> bool:
+    """True when ``[data] synthetic`` says so or any of the attribute dicts (or datasets)
+    carries a true ``synthetic`` attribute."""
+    found = (getattr(a, "attrs", a).get("synthetic", 0) for a in attrs)
+    return bool(cfg.data.synthetic) or any(synthetic_flag(v) for v in found)
+
+
+def outputs_synthetic(cfg) -> bool:
+    """:func:`is_synthetic` over the netCDF stage outputs present under OUT."""
+    attrs = []
+    for name in (OPTIMIZE_NAME, ERROR_STATS_NAME, TRAJECTORIES_NAME):
+        path = cfg.out_dir / name
+        if path.exists():
+            with _open_netcdf(path) as ds:
+                attrs.append(dict(ds.attrs))
+    return is_synthetic(cfg, *attrs)
+
+
+def _open_netcdf(path: Path) -> xr.Dataset:
+    try:
+        return xr.open_dataset(need(path), engine="netcdf4")
+    except (OSError, ValueError) as err:
+        raise DataError(f"{path}: cannot read as netCDF ({err})") from None
+
+
+def _read_csv(path: Path, **kwargs) -> pd.DataFrame:
+    try:
+        return pd.read_csv(need(path), **kwargs)
+    except (OSError, ValueError) as err:
+        raise DataError(f"{path}: cannot read as CSV ({err})") from None
+
+
+# ----------------------------------------------------------------------------- trajectories.nc
+
+
+@dataclass(frozen=True)
+class TrajectoryDB:
+    """trajectories.nc in memory: arrays (day, source, altitude), days sorted."""
+
+    path: Path
+    day: np.ndarray
+    source: list[str]
+    altitude_m: np.ndarray
+    lat_deg: np.ndarray
+    lon_deg: np.ndarray
+    t_h_s: np.ndarray
+    synthetic: bool
+
+    def index(self, source: str) -> int:
+        return self.source.index(source)
+
+    @property
+    def predicted(self) -> list[str]:
+        """Every source but "actual", in file order."""
+        return [s for s in self.source if s != ACTUAL]
+
+
+def open_trajectories(cfg) -> TrajectoryDB:
+    """OUT/trajectories.nc (DESIGN 4.4); t_h (altitude,) or 3-D is broadcast to lat's shape."""
+    path = cfg.out_dir / TRAJECTORIES_NAME
+    with _open_netcdf(path) as ds:
+        missing = [v for v in ("lat", "lon", "t_h") if v not in ds.variables]
+        if missing:
+            raise DataError(
+                f"{path}: missing variable(s) {', '.join(missing)}; expected lat, "
+                f"lon, t_h (DESIGN 4.4). Found: {', '.join(map(str, ds.variables))}"
+            )
+        dims = ("day", "source", "altitude")
+        if set(ds["lat"].dims) != set(dims) or set(ds["lon"].dims) != set(dims):
+            raise DataError(f"{path}: lat/lon: expected dims {dims}, got {ds['lat'].dims}")
+        if not set(ds["t_h"].dims) <= set(dims):
+            raise DataError(f"{path}: t_h: expected dims within {dims}, got {ds['t_h'].dims}")
+        ds = ds.sortby("day")
+        sources = [str(s) for s in ds["source"].values]
+        if ACTUAL not in sources:
+            raise DataError(f'{path}: source: no "{ACTUAL}" trajectories (found {sources})')
+        lat = ds["lat"].transpose(*dims)
+        t_h = xr.broadcast(ds["t_h"], lat)[0].transpose(*dims)
+        return TrajectoryDB(
+            path=path,
+            day=ds["day"].values.astype("datetime64[ns]"),
+            source=sources,
+            altitude_m=ds["altitude"].values.astype(np.float64),
+            lat_deg=lat.values.astype(np.float64),
+            lon_deg=ds["lon"].transpose(*dims).values.astype(np.float64),
+            t_h_s=t_h.values.astype(np.float64),
+            synthetic=is_synthetic(cfg, ds),
+        )
+
+
+# ----------------------------------------------------------------------------- error_stats.nc
+
+
+@dataclass(frozen=True)
+class ErrorStats:
+    """Fitted velocity-error statistics of some sources: (source, altitude) [m s-1]."""
+
+    path: Path
+    sources: list[str]
+    altitude_m: np.ndarray
+    mean_east: np.ndarray
+    std_east: np.ndarray
+    mean_north: np.ndarray
+    std_north: np.ndarray
+    attrs: dict
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """(mean_east, std_east, mean_north, std_north), each (source, altitude)."""
+        return self.mean_east, self.std_east, self.mean_north, self.std_north
+
+
+def read_error_stats(path: Path, sources, altitude_m=None) -> ErrorStats:
+    """The statistics of ``sources`` from error_stats.nc; DataError naming the file when a
+    variable or a source is missing, or the altitude grid differs from ``altitude_m``."""
+    with _open_netcdf(path) as ds:
+        missing = [v for v in STAT_NAMES if v not in ds.variables]
+        if missing:
+            raise DataError(f"{path}: missing variable(s) {', '.join(missing)} (DESIGN 4.4)")
+        alt = ds["altitude"].values.astype(float)
+        if altitude_m is not None and (
+            alt.shape != np.shape(altitude_m) or not np.allclose(alt, altitude_m)
+        ):
+            raise DataError(
+                f"{path}: altitude: grid differs from the config's [stats] grid; "
+                "rerun build-db and fit-stats"
+            )
+        have = [str(v) for v in ds["source"].values]
+        absent = [s for s in sources if s not in have]
+        if absent:
+            raise DataError(f"{path}: source: no statistics for {', '.join(absent)} (has {have})")
+        sel = ds[list(STAT_NAMES)].sel(source=list(sources)).transpose("source", "altitude")
+        return ErrorStats(
+            path,
+            list(sources),
+            alt,
+            *(sel[v].values.astype(float) for v in STAT_NAMES),
+            attrs=dict(ds.attrs),
+        )
+
+
+def error_stats_sources(path: Path) -> list[str]:
+    """The sources error_stats.nc holds statistics for."""
+    with _open_netcdf(path) as ds:
+        return [str(v) for v in ds["source"].values]
+
+
+# ----------------------------------------------------------------------------- CSV outputs
+
+
+def read_thresholds(path: Path, leads_h) -> np.ndarray:
+    """Decision threshold of each lead (L,) from thresholds.csv (NaN: undefined index)."""
+    df = _read_csv(path)
+    if not {"lead_h", "threshold"} <= set(df.columns):
+        raise DataError(f"{path}: expected columns lead_h, threshold; found {list(df.columns)}")
+    by_lead = dict(zip(df["lead_h"].astype(int), df["threshold"].astype(float), strict=True))
+    missing = [int(lead) for lead in leads_h if int(lead) not in by_lead]
+    if missing:
+        raise DataError(f"{path}: lead_h: no threshold for lead(s) {missing} h; rerun indices")
+    return np.array([by_lead[int(lead)] for lead in leads_h], dtype=float)
 
 
 def outcome_text(values) -> pd.Series:
@@ -42,14 +240,49 @@ def outcome_value(values) -> np.ndarray:
 def read_decisions_csv(path: Path, required=()) -> pd.DataFrame:
     """decisions.csv (or optimize_history.csv) with ``day`` as launch datetimes, ``decision``
     as text and ``actual_success`` as success | failure | unknown | pending."""
-    need(path, "optimize")
-    try:
-        df = pd.read_csv(path, parse_dates=["day"])
-    except (OSError, ValueError) as err:
-        raise DataError(f"{path}: cannot read as CSV ({err})") from None
+    df = _read_csv(path, parse_dates=["day"])
     missing = [c for c in required if c not in df.columns]
     if missing:
         raise DataError(f"{path}: missing column(s) {', '.join(missing)}")
     df["decision"] = df["decision"].fillna("").astype(str)
     df["actual_success"] = outcome_text(df["actual_success"]).to_numpy()
     return df
+
+
+def read_decisions_record(path: Path) -> pd.DataFrame | None:
+    """An existing decisions.csv as written (None if absent), read so that its rows write
+    back byte for byte (text columns as text; floats round-trip exactly)."""
+    if not path.exists():
+        return None
+    text = {c: object for c in ("reason", "outcome_reason", "run_init", "issued_at")}
+    return _read_csv(path, parse_dates=["day"], dtype=text)
+
+
+def read_campaign(path: Path) -> pd.DataFrame:
+    """campaign.csv (the post-flight table)."""
+    return _read_csv(path)
+
+
+# ----------------------------------------------------------------------------- optimize.nc
+
+OPTIMIZE_VARIABLES = {
+    "p_hat": ("day", "lead_h", "free_lift"),
+    "p_good": ("day", "lead_h", "altitude"),
+    "lat_pred": ("day", "lead_h", "altitude"),
+    "lon_pred": ("day", "lead_h", "altitude"),
+    "t_h": ("day", "lead_h", "altitude"),
+    "lat_actual": ("day", "lead_h", "altitude"),
+    "lon_actual": ("day", "lead_h", "altitude"),
+}
+"""optimize.nc variables and their dims (DESIGN 4.4)."""
+
+
+def open_optimize(path: Path) -> xr.Dataset:
+    """optimize.nc, with every variable of OPTIMIZE_VARIABLES on its dims (DataError if not)."""
+    ds = _open_netcdf(path)
+    for name, dims in OPTIMIZE_VARIABLES.items():
+        if name not in ds or tuple(ds[name].dims) != dims:
+            found = tuple(ds[name].dims) if name in ds else "absent"
+            ds.close()
+            raise DataError(f"{path}: variable {name}: expected dims {dims}, found {found}")
+    return ds

@@ -36,6 +36,7 @@ import xarray as xr
 
 from pipeline.constants import G0_M_S2
 from pipeline.errors import DataError
+from pipeline.io.products import synthetic_flag
 
 REQUIRED = ("u", "v", "t", "zg")
 """Canonical variables every gridded input must hold."""
@@ -174,8 +175,6 @@ STEP_UNITS = {
 CHUNK_BYTES = 64 * 2**20
 """Target size of one dask chunk along the time (init) axis [bytes]."""
 
-FALSE_WORDS = ("", "0", "false", "no", "off", "none")
-
 
 def _norm_units(units: object) -> str:
     """Units text in a comparable form: lower case, ``**`` and ``^`` dropped, single spaces."""
@@ -186,12 +185,6 @@ def _norm_units(units: object) -> str:
 def _units_of(var: xr.DataArray) -> str | None:
     units = var.attrs.get("units", var.encoding.get("units"))
     return None if units is None else str(units)
-
-
-def _is_synthetic(value: object) -> bool:
-    if isinstance(value, str):
-        return value.strip().lower() not in FALSE_WORDS
-    return bool(np.asarray(value).any())
 
 
 # ---------------------------------------------------------------------------------------------
@@ -573,7 +566,7 @@ def _wrap_longitude(ds: xr.Dataset) -> xr.Dataset:
 def _global_attrs(raw: xr.Dataset) -> dict:
     """The file's global attributes, with ``synthetic`` normalised to 1 when it is truthy."""
     attrs = dict(raw.attrs)
-    if _is_synthetic(attrs.pop("synthetic", 0)):
+    if synthetic_flag(attrs.pop("synthetic", 0)):
         attrs["synthetic"] = 1
     return attrs
 

@@ -35,6 +35,7 @@ from pipeline.coverage import data_availability, input_paths, iso
 from pipeline.days import all_days, altitude_grid, reference_ascent, source_names
 from pipeline.io.atomic import write_netcdf_atomic
 from pipeline.io.manifest import describe_inputs, update_manifest
+from pipeline.io.products import is_synthetic
 from pipeline.io.readers import check_region, open_cached
 from pipeline.outputs import TRAJECTORIES_NAME
 from pipeline.stages.build_key import build_sha256
@@ -286,7 +287,7 @@ def run(cfg: Config, rep, **options) -> list[Path]:
     order = np.argsort(built, kind="stable")
     built, lat, lon, left = built[order], lat[order], lon[order], left[order]
     skipped = {d: why for r in results for d, why in r.skipped.items()}
-    synthetic = int(bool(ana.attrs.get("synthetic")) or bool(fc.attrs.get("synthetic")))
+    synthetic = int(is_synthetic(cfg, ana, fc))
     version = metadata.version("balloon-pipeline")
     attrs = {
         "Conventions": "CF-1.8",

@@ -48,24 +48,21 @@ import pandas as pd
 
 from pipeline.io.atomic import write_csv_atomic
 from pipeline.io.manifest import update_manifest
-from pipeline.io.products import outcome_value, read_decisions_csv
+from pipeline.io.products import outcome_value, outputs_synthetic, read_decisions_csv
 from pipeline.outputs import (
     BOARD,
     CAMPAIGN_NAME,
     CONFIRM,
     DECISIONS,
     DECISIONS_NAME,
-    ERROR_STATS_NAME,
     FAILURE,
     HISTORY_NAME,
     NO_DATA,
-    OPTIMIZE_NAME,
     PENDING,
     RELIABILITY_NAME,
     SCORES_NAME,
     STOP,
     SUCCESS,
-    TRAJECTORIES_NAME,
     UNKNOWN,
 )
 from pipeline.stats.scores import brier_score, reliability_table
@@ -201,21 +198,6 @@ def score_tables(samples: dict[str, pd.DataFrame]) -> tuple[pd.DataFrame, pd.Dat
     return pd.DataFrame(scores), rel_df[cols]
 
 
-def _synthetic(cfg, out: Path) -> bool:
-    """True when the data are synthetic (config, or the attrs of the stage outputs)."""
-    if cfg.data.synthetic:
-        return True
-    import xarray as xr
-
-    for name in (OPTIMIZE_NAME, ERROR_STATS_NAME, TRAJECTORIES_NAME):
-        path = out / name
-        if path.exists():
-            with xr.open_dataset(path, engine="netcdf4") as ds:
-                if str(ds.attrs.get("synthetic", "0")).strip().lower() in ("1", "true"):
-                    return True
-    return False
-
-
 def _fmt_rate(x) -> str:
     return "  -  " if x is None or pd.isna(x) else f"{x:5.0%}"
 
@@ -318,7 +300,7 @@ def run(cfg, rep, **_options) -> list[Path]:
     samples = {"campaign": df}
     if (out / HISTORY_NAME).exists():
         samples["history"] = read_rows(out / HISTORY_NAME, need)
-    synthetic = _synthetic(cfg, out)
+    synthetic = outputs_synthetic(cfg)
     table = post_flight_table(df)
     scores, rel = score_tables(samples)
     written = [

@@ -8,16 +8,16 @@ the out-of-sample coverage of the Eq. (12) ellipses, and writes OUT/error_stats.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
 from pipeline.days import campaign_days, history_days
-from pipeline.errors import DataError, InputError
+from pipeline.errors import DataError
 from pipeline.io.atomic import write_netcdf_atomic
 from pipeline.io.manifest import describe_inputs, update_manifest
+from pipeline.io.products import ACTUAL, TrajectoryDB, open_trajectories
 from pipeline.outputs import ERROR_STATS_NAME, TRAJECTORIES_NAME
 from pipeline.stats.calibration import (
     CALIBRATION_FOLDS,
@@ -30,7 +30,6 @@ from pipeline.stats.dispersion import PAPER_LEVEL, k_for_level
 from pipeline.stats.gaussian import fit_gaussian, normality_tests
 from pipeline.stats.velocity import velocity_errors
 
-ACTUAL = "actual"
 CENTRES = ("prediction", "bias_corrected")
 """The ellipse centres of ``coverage`` (dimension ``centre``), in that order."""
 CORRECTED = CENTRES[1]
@@ -44,84 +43,9 @@ CENTRE_DEFAULT_REASON = (
 SUMMARY_ALTITUDES_M = (5000.0, 10000.0, 15000.0, 20000.0, 25000.0)
 
 
-@dataclass(frozen=True)
-class TrajectoryDB:
-    """trajectories.nc in memory: arrays (day, source, altitude), days sorted."""
-
-    path: Path
-    day: np.ndarray
-    source: list[str]
-    altitude_m: np.ndarray
-    lat_deg: np.ndarray
-    lon_deg: np.ndarray
-    t_h_s: np.ndarray
-    synthetic: bool
-
-    def index(self, source: str) -> int:
-        return self.source.index(source)
-
-    @property
-    def predicted(self) -> list[str]:
-        """Every source but "actual", in file order."""
-        return [s for s in self.source if s != ACTUAL]
-
-
-def _truthy(value) -> bool:
-    if isinstance(value, bytes | str):
-        return value.strip().lower() in (b"1", b"true", b"yes", "1", "true", "yes")
-    try:
-        return bool(np.asarray(value).item())
-    except (TypeError, ValueError):
-        return False
-
-
 def synthetic_label(synthetic: bool) -> str:
     """ " (SYNTHETIC world)" when the data are synthetic, else ""."""
     return " (SYNTHETIC world)" if synthetic else ""
-
-
-def open_trajectories(cfg) -> TrajectoryDB:
-    """Read OUT/trajectories.nc (DESIGN 4.4); InputError naming the file if absent or unusable.
-
-    t_h may be (altitude,) or (day, source, altitude): it is broadcast to lat's shape.
-    """
-    path = cfg.out_dir / TRAJECTORIES_NAME
-    if not path.exists():
-        raise InputError(
-            f"{path}: not found; run `balloon-pipeline build-db --config {cfg.path}` first"
-        )
-    try:
-        ds = xr.open_dataset(path, engine="netcdf4")
-    except (OSError, ValueError) as err:
-        raise DataError(f"{path}: cannot read as netCDF ({err})") from None
-    with ds:
-        missing = [v for v in ("lat", "lon", "t_h") if v not in ds.variables]
-        if missing:
-            raise DataError(
-                f"{path}: missing variable(s) {', '.join(missing)}; expected lat, "
-                f"lon, t_h (DESIGN 4.4). Found: {', '.join(map(str, ds.variables))}"
-            )
-        dims = ("day", "source", "altitude")
-        if set(ds["lat"].dims) != set(dims) or set(ds["lon"].dims) != set(dims):
-            raise DataError(f"{path}: lat/lon: expected dims {dims}, got {ds['lat'].dims}")
-        if not set(ds["t_h"].dims) <= set(dims):
-            raise DataError(f"{path}: t_h: expected dims within {dims}, got {ds['t_h'].dims}")
-        ds = ds.sortby("day")
-        sources = [str(s) for s in ds["source"].values]
-        if ACTUAL not in sources:
-            raise DataError(f'{path}: source: no "{ACTUAL}" trajectories (found {sources})')
-        lat = ds["lat"].transpose(*dims)
-        t_h = xr.broadcast(ds["t_h"], lat)[0].transpose(*dims)
-        return TrajectoryDB(
-            path=path,
-            day=ds["day"].values.astype("datetime64[ns]"),
-            source=sources,
-            altitude_m=ds["altitude"].values.astype(np.float64),
-            lat_deg=lat.values.astype(np.float64),
-            lon_deg=ds["lon"].transpose(*dims).values.astype(np.float64),
-            t_h_s=t_h.values.astype(np.float64),
-            synthetic=_truthy(ds.attrs.get("synthetic", 0)) or bool(cfg.data.synthetic),
-        )
 
 
 def history_mask(cfg, db: TrajectoryDB) -> np.ndarray:

@@ -19,9 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.days import campaign_days
+from pipeline.atmosphere.wind_field import to_seconds
+from pipeline.coverage import forecast_availability
+from pipeline.days import campaign_days, slowest_flight_s
 from pipeline.errors import DataError
 from pipeline.io.manifest import update_manifest
+from pipeline.io.products import outputs_synthetic
 from pipeline.io.readers import open_forecast
 from pipeline.lock import output_lock
 from pipeline.outputs import CAMPAIGN_RECORDING, DECISIONS_NAME, RECORDINGS_DIR
@@ -32,27 +35,27 @@ TEMPORARY_GLOB = ".*.tmp"
 """Names pipeline.io.atomic gives its temporary files (``.NAME.RANDOM.tmp``)."""
 
 
-def covered_days(cfg, inits: np.ndarray, steps: np.ndarray) -> np.ndarray:
-    """Campaign launch datetimes for which a forecast run exists at every lead.
+def covered_days(cfg, inits: np.ndarray, steps: np.ndarray, flight_s: float = 0.0) -> np.ndarray:
+    """Campaign launch datetimes whose run "fc-LL" exists for every lead and covers the
+    flight (launch .. launch + flight_s): the rule of :mod:`pipeline.coverage`.
 
     inits : forecast init times (datetime64); steps : forecast steps (timedelta64).
-    A lead L is covered when a run starts at launch - L and reaches step L.
     """
-    leads = np.array(cfg.schedule.forecast_leads_h, dtype="timedelta64[h]").astype(
-        "timedelta64[ns]"
-    )
     launch = campaign_days(cfg)
-    steps = np.asarray(steps, dtype="timedelta64[ns]")
-    reached = leads <= (steps.max() if steps.size else np.timedelta64(-1, "ns"))
-    have = np.isin(launch[:, None] - leads[None, :], np.asarray(inits, dtype="datetime64[ns]"))
-    return launch[np.all(have & reached[None, :], axis=1)]
+    axes = (
+        to_seconds(np.asarray(inits, dtype="datetime64[ns]")),
+        np.asarray(steps, dtype="timedelta64[ns]").astype(np.int64) / 1e9,
+    )
+    leads = list(cfg.schedule.forecast_leads_h)
+    reason, _ = forecast_availability(to_seconds(launch), flight_s, axes, leads)
+    return launch[(reason == "").all(axis=1)]
 
 
 def latest_forecast_day(cfg) -> dt.date:
     """The latest campaign day the forecasts cover; DataError when none is."""
     glob = str(cfg.resolve(cfg.data.forecast))
     with open_forecast(glob, check=False) as fc:
-        days = covered_days(cfg, fc["init"].values, fc["step"].values)
+        days = covered_days(cfg, fc["init"].values, fc["step"].values, slowest_flight_s(cfg))
     if days.size == 0:
         sc = cfg.schedule
         raise DataError(
@@ -75,7 +78,7 @@ def summary_text(cfg, day: dt.date) -> str:
     whether the update was usable in time, the outcome, and the reasons of no-data rows."""
     df = read_decisions(cfg.out_dir / DECISIONS_NAME)
     rows = df[df["date"] == day]
-    head = "SYNTHETIC WORLD - " if cfg.data.synthetic else ""
+    head = "SYNTHETIC WORLD - " if outputs_synthetic(cfg) else ""
     lines = [
         f"{head}nightly {day} ({cfg.site.name}): p0 = {cfg.decision.p0:g}",
         f"  {'update':<7}{'decision':<9}{'f_opt':>8}{'P_opt':>7}{'thresh':>8}"

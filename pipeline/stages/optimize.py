@@ -54,6 +54,7 @@ from pipeline.compute import map_blocks
 from pipeline.coverage import analysis_availability, forecast_availability, input_paths, iso
 from pipeline.days import altitude_grid, campaign_days, history_days, reference_ascent
 from pipeline.errors import ConfigError, DataError, InputError
+from pipeline.io import products
 from pipeline.io.atomic import write_csv_atomic, write_netcdf_atomic
 from pipeline.io.manifest import update_manifest
 from pipeline.io.readers import open_cached
@@ -85,7 +86,6 @@ from pipeline.stats.probability import (
 )
 from pipeline.stats.zones import zone_outcome
 
-STAT_NAMES = ("mean_east", "std_east", "mean_north", "std_north")
 BLOCK_DAYS = 32
 """Launch days per dask task: their (day, lead, free lift) trajectories fly in one call."""
 
@@ -270,63 +270,16 @@ def first_gap_m(lat: np.ndarray, t_h_s: np.ndarray, altitude_m: np.ndarray, n: i
 # ----------------------------------------------------------------------------- stage inputs
 
 
-def _need(path: Path, stage: str) -> Path:
-    if not path.exists():
-        raise InputError(f"{path}: not found; run `balloon-pipeline {stage}` first")
-    return path
-
-
-def _truthy(value) -> bool:
-    return str(value).strip().lower() in ("1", "true", "yes")
-
-
 def read_error_stats(cfg, leads_h: np.ndarray, altitude_m: np.ndarray):
     """(mean_east, std_east, mean_north, std_north) (L, A) of sources fc-LL (the means zero
     when ``[stats] centre = "prediction"``), whether synthetic, and fit-stats' centre reason."""
-    path = _need(cfg.out_dir / ERROR_STATS_NAME, "fit-stats")
-    try:
-        ds = xr.open_dataset(path, engine="netcdf4")
-    except (OSError, ValueError) as err:
-        raise DataError(f"{path}: cannot read as netCDF ({err})") from None
-    with ds:
-        missing = [v for v in STAT_NAMES if v not in ds.variables]
-        if missing:
-            raise DataError(f"{path}: missing variable(s) {', '.join(missing)} (DESIGN 4.4)")
-        alt = ds["altitude"].values.astype(float)
-        if alt.shape != altitude_m.shape or not np.allclose(alt, altitude_m):
-            raise DataError(
-                f"{path}: altitude: grid differs from the config's [stats] grid; "
-                "rerun build-db and fit-stats"
-            )
-        sources = [f"fc-{int(lead):02d}" for lead in leads_h]
-        absent = [s for s in sources if s not in [str(v) for v in ds["source"].values]]
-        if absent:
-            raise DataError(f"{path}: source: no statistics for {', '.join(absent)}")
-        stats = tuple(
-            ds[v].sel(source=sources).transpose("source", "altitude").values.astype(float)
-            for v in STAT_NAMES
-        )
-        synthetic = _truthy(ds.attrs.get("synthetic", 0)) or bool(cfg.data.synthetic)
-        reason = str(ds.attrs.get("centre_reason", ""))
+    st = products.read_error_stats(
+        cfg.out_dir / ERROR_STATS_NAME, [f"fc-{int(lead):02d}" for lead in leads_h], altitude_m
+    )
+    stats = st.arrays()
     if cfg.stats.centre == "prediction":  # P_good centred on the raw prediction
         stats = (np.zeros_like(stats[0]), stats[1], np.zeros_like(stats[2]), stats[3])
-    return stats, synthetic, reason
-
-
-def read_thresholds(cfg, leads_h: np.ndarray) -> np.ndarray:
-    """Decision threshold of each lead (L,) from thresholds.csv (NaN: undefined index)."""
-    path = _need(cfg.out_dir / THRESHOLDS_NAME, "indices")
-    try:
-        df = pd.read_csv(path)
-    except (OSError, ValueError) as err:
-        raise DataError(f"{path}: cannot read as CSV ({err})") from None
-    if not {"lead_h", "threshold"} <= set(df.columns):
-        raise DataError(f"{path}: expected columns lead_h, threshold; found {list(df.columns)}")
-    by_lead = dict(zip(df["lead_h"].astype(int), df["threshold"].astype(float), strict=True))
-    missing = [int(lead) for lead in leads_h if int(lead) not in by_lead]
-    if missing:
-        raise DataError(f"{path}: lead_h: no threshold for lead(s) {missing} h; rerun indices")
-    return np.array([by_lead[int(lead)] for lead in leads_h], dtype=float)
+    return stats, products.is_synthetic(cfg, st.attrs), str(st.attrs.get("centre_reason", ""))
 
 
 def make_plan(cfg, altitude_m: np.ndarray, leads_h: np.ndarray, stats) -> DayPlan:
@@ -634,14 +587,6 @@ def optimize_dataset(cfg, plan: DayPlan, result: BlockResult, synthetic: bool):
     return ds
 
 
-def read_issued(path: Path) -> pd.DataFrame | None:
-    """The rows of an existing decisions.csv, read so that they write back byte for byte."""
-    if not path.exists():
-        return None
-    text = {c: object for c in ("reason", "outcome_reason", "run_init", "issued_at")}
-    return pd.read_csv(path, parse_dates=["day"], dtype=text)  # floats round-trip exactly
-
-
 def issued_f_opt(old: pd.DataFrame | None, days: np.ndarray, leads_h: np.ndarray) -> dict:
     """{YYYY-MM-DD: f_opt (L,)} of the decisions in ``old`` already issued for ``days``
     (confirm, board or stop: a no-data row is computed again when the data arrive)."""
@@ -679,7 +624,7 @@ def _merge_nc(path: Path, new: xr.Dataset) -> xr.Dataset:
     """optimize.nc's other days and ``new``; InputError if the grids differ."""
     if not path.exists():
         return new
-    with xr.open_dataset(path, engine="netcdf4") as old:
+    with products.open_optimize(path) as old:
         old = old.load()
     for c in ("lead_h", "free_lift", "altitude"):
         if old[c].shape != new[c].shape or not np.allclose(old[c].values, new[c].values):
@@ -736,11 +681,11 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
     leads = np.array(sorted(cfg.schedule.forecast_leads_h, reverse=True), dtype=np.int64)
     alt = altitude_grid(cfg.stats, cfg.site.altitude_m)
     stats, synthetic, centre_reason = read_error_stats(cfg, leads, alt)
-    thresholds = read_thresholds(cfg, leads)
+    thresholds = products.read_thresholds(cfg.out_dir / THRESHOLDS_NAME, leads)
     plan = make_plan(cfg, alt, leads, stats)
     camp, hist = _select_days(cfg, day)
     out = cfg.out_dir
-    old = read_issued(out / DECISIONS_NAME) if day is not None else None
+    old = products.read_decisions_record(out / DECISIONS_NAME) if day is not None else None
     campaign, history = _optimize(cfg, rep, plan, [camp, hist], issued_f_opt(old, camp, leads))
     skipped = {**campaign.skipped, **history.skipped}
     if not campaign.days.size:

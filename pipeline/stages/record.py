@@ -18,6 +18,7 @@ import pandas as pd
 import xarray as xr
 
 from pipeline.errors import DataError, InputError
+from pipeline.io import products
 from pipeline.io.manifest import update_manifest
 from pipeline.io.products import outcome_value, read_decisions_csv
 from pipeline.outputs import (
@@ -33,26 +34,9 @@ from pipeline.recording.campaign import CampaignData, write_campaign_recording
 from pipeline.recording.day import DayData, write_day_recording
 from pipeline.stages.decide import last_usable
 
-OPTIMIZE_VARIABLES = {
-    "p_hat": ("day", "lead_h", "free_lift"),
-    "p_good": ("day", "lead_h", "altitude"),
-    "lat_pred": ("day", "lead_h", "altitude"),
-    "lon_pred": ("day", "lead_h", "altitude"),
-    "t_h": ("day", "lead_h", "altitude"),
-    "lat_actual": ("day", "lead_h", "altitude"),
-    "lon_actual": ("day", "lead_h", "altitude"),
-}
-"""optimize.nc variables the day recording needs (trajectories at f_opt of each lead)."""
-
 
 def day_recording_path(out_dir: Path, day: dt.date) -> Path:
     return out_dir / RECORDINGS_DIR / f"{day.isoformat()}.rrd"
-
-
-def _need(path: Path, stage: str) -> Path:
-    if not path.exists():
-        raise DataError(f"{path}: missing; run `balloon-pipeline {stage}` first")
-    return path
 
 
 def read_decisions(path: Path) -> pd.DataFrame:
@@ -62,23 +46,13 @@ def read_decisions(path: Path) -> pd.DataFrame:
     return df.sort_values(["day", "lead_h"], ascending=[True, False]).reset_index(drop=True)
 
 
-def _open_optimize(path: Path) -> xr.Dataset:
-    ds = xr.open_dataset(_need(path, "optimize"))
-    for name, dims in OPTIMIZE_VARIABLES.items():
-        if name not in ds or tuple(ds[name].dims) != dims:
-            found = tuple(ds[name].dims) if name in ds else "absent"
-            raise DataError(f"{path}: variable {name}: expected dims {dims}, found {found}")
-    return ds
-
-
-def _synthetic(cfg, *datasets) -> bool:
-    return bool(cfg.data.synthetic) or any(
-        str(ds.attrs.get("synthetic", "0")).lower() in ("1", "true") for ds in datasets
-    )
+def lead_sources(rows: pd.DataFrame) -> list[str]:
+    """The error_stats.nc source "fc-LL" of each distinct lead of decisions rows, in order."""
+    return [f"fc-{int(lead):02d}" for lead in dict.fromkeys(rows["lead_h"])]
 
 
 def day_data(
-    cfg, day: dt.date, decisions: pd.DataFrame, opt: xr.Dataset, stats: xr.Dataset
+    cfg, day: dt.date, decisions: pd.DataFrame, opt: xr.Dataset, stats: products.ErrorStats
 ) -> DayData:
     """Gather what the recording of ``day`` shows from the stage outputs."""
     rows = decisions[decisions["date"] == day]
@@ -90,13 +64,10 @@ def day_data(
             f"{leads.tolist()} of decisions.csv missing; rerun optimize"
         )
     o = opt.sel(day=match).isel(day=0).sel(lead_h=leads)
-    names = [f"fc-{int(lead):02d}" for lead in rows["lead_h"]]
-    missing = [n for n in names if n not in stats["source"].values]
+    missing = [n for n in lead_sources(rows) if n not in stats.sources]
     if missing:
-        raise DataError(
-            f"error_stats.nc: source: {missing} missing (have {list(stats['source'].values)})"
-        )
-    s = stats.sel(source=names)
+        raise DataError(f"{stats.path}: source: {missing} missing (have {stats.sources})")
+    j = [stats.sources.index(n) for n in lead_sources(rows)]
     last = int(np.flatnonzero(rows["lead_h"].to_numpy() == last_usable(rows)["lead_h"].iloc[0])[0])
     col = {
         c: rows[c].to_numpy(dtype=np.float64)
@@ -132,13 +103,13 @@ def day_data(
         p_good=o["p_good"].to_numpy(),
         decision=rows["decision"].to_numpy(dtype=str),
         actual_success=outcome_value(rows["actual_success"]),
-        stats_altitude_m=s["altitude"].values.astype(np.float64),
-        std_east_m_s=s["std_east"].to_numpy(),
-        std_north_m_s=s["std_north"].to_numpy(),
-        mean_east_m_s=s["mean_east"].to_numpy(),
-        mean_north_m_s=s["mean_north"].to_numpy(),
+        stats_altitude_m=stats.altitude_m,
+        std_east_m_s=stats.std_east[j],
+        std_north_m_s=stats.std_north[j],
+        mean_east_m_s=stats.mean_east[j],
+        mean_north_m_s=stats.mean_north[j],
         bias_corrected=cfg.stats.centre == "bias_corrected",
-        synthetic=_synthetic(cfg, opt, stats),
+        synthetic=products.is_synthetic(cfg, opt, stats.attrs),
         **col,
     )
 
@@ -158,7 +129,7 @@ def campaign_data(
         out[di, li] = values
         return out
 
-    table = pd.read_csv(_need(campaign_csv, "decide"))
+    table = products.read_campaign(campaign_csv)
     return CampaignData(
         days=days,
         leads_h=leads,
@@ -189,17 +160,15 @@ def run(cfg, rep, day: dt.date | None = None) -> list[Path]:
             )
         dates = [day]
     written = []
-    with (
-        _open_optimize(out / OPTIMIZE_NAME) as opt,
-        xr.open_dataset(_need(out / ERROR_STATS_NAME, "fit-stats")) as stats,
-    ):
+    stats = products.read_error_stats(out / ERROR_STATS_NAME, lead_sources(decisions))
+    with products.open_optimize(out / OPTIMIZE_NAME) as opt:
         for d in rep.progress(dates, label="record"):
             path = write_day_recording(
                 day_data(cfg, d, decisions, opt, stats), day_recording_path(out, d)
             )
             rep.detail(f"wrote {path}")
             written.append(path)
-        synthetic = _synthetic(cfg, opt, stats)
+        synthetic = products.is_synthetic(cfg, opt, stats.attrs)
     campaign = write_campaign_recording(
         campaign_data(cfg, decisions, out / CAMPAIGN_NAME, synthetic),
         out / RECORDINGS_DIR / CAMPAIGN_RECORDING,

@@ -24,6 +24,7 @@ from pipeline.atmosphere.sounding_field import ProfileField
 from pipeline.atmosphere.wind_field import AnalysisField, ForecastField
 from pipeline.coverage import brackets, forecast_inits_s
 from pipeline.errors import DataError, InputError
+from pipeline.io import products
 from pipeline.io.atomic import write_csv_atomic
 from pipeline.io.manifest import describe_inputs, update_manifest
 from pipeline.io.readers import open_analysis, open_forecast
@@ -195,39 +196,20 @@ class ErrorStats:
 
 
 def load_error_stats(path: Path, source: str | None, rep) -> ErrorStats | None:
-    """Statistics of ``source`` from error_stats.nc, or None (with a warning) if absent."""
-    import xarray as xr
-
+    """Statistics of ``source`` from error_stats.nc (:mod:`pipeline.io.products`), or None
+    with a warning when the file or the source is absent (the ellipses are optional)."""
     if source is None:
         rep.info("no ellipses: the analysis at flight time is the reference of the statistics")
         return None
     if not path.is_file():
-        rep.warn(f"{path}: not found, no ellipses (run fit-stats first)")
+        rep.warn(f"{path}: not found, no ellipses (run `balloon-pipeline fit-stats` first)")
         return None
-    try:
-        with xr.open_dataset(path) as ds:
-            missing = [v for v in ("std_east", "std_north") if v not in ds]
-            if missing:
-                raise DataError(
-                    f"{path}: variables {missing} missing (expected std_east, "
-                    f"std_north (source, altitude))"
-                )
-            sources = [str(s) for s in ds["source"].values]
-            if source not in sources:
-                rep.warn(f"{path}: no source {source!r} (has {sources}), no ellipses")
-                return None
-            sel = ds.sel(source=source)
-            alt = np.asarray(sel["altitude"].values, dtype=np.float64)
-            zeros = np.zeros_like(alt)
-
-            def var(name):
-                return np.asarray(sel[name].values, dtype=np.float64) if name in sel else zeros
-
-            return ErrorStats(
-                alt, var("mean_east"), var("std_east"), var("mean_north"), var("std_north")
-            )
-    except (OSError, ValueError) as err:
-        raise DataError(f"{path}: cannot read error statistics ({err})") from None
+    sources = products.error_stats_sources(path)
+    if source not in sources:
+        rep.warn(f"{path}: no source {source!r} (has {sources}), no ellipses")
+        return None
+    st = products.read_error_stats(path, [source])  # every statistic, or a DataError
+    return ErrorStats(st.altitude_m, *(a[0] for a in st.arrays()))
 
 
 # ----------------------------------------------------------------------------- verification

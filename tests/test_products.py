@@ -1,0 +1,60 @@
+"""One reader per stage output (issue 14 item 6): one message for a missing upstream file,
+one truth table for "synthetic", no statistics silently replaced."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from pipeline.config import load_config
+from pipeline.errors import DataError, InputError
+from pipeline.io.products import is_synthetic, synthetic_flag
+from pipeline.report import Reporter
+from pipeline.stages import decide, fit_stats, indices, optimize, record
+from tests.conftest import write_config
+from tests.test_verify_sounding import _cfg, _drift_sounding, _rep, _write_stats
+
+
+@pytest.mark.parametrize(
+    ("stage", "missing", "writer"),
+    [
+        (fit_stats, "trajectories.nc", "build-db"),
+        (indices, "trajectories.nc", "build-db"),
+        (optimize, "error_stats.nc", "fit-stats"),
+        (decide, "decisions.csv", "optimize"),
+        (record, "decisions.csv", "optimize"),
+    ],
+)
+def test_one_message_for_a_missing_upstream_file(tmp_path, stage, missing, writer):
+    cfg = load_config(write_config(tmp_path / "c.toml"))
+    with pytest.raises(InputError) as err:
+        stage.run(cfg, Reporter(-1))
+    path = cfg.out_dir / missing
+    assert str(err.value) == f"{path}: not found; run `balloon-pipeline {writer}` first"
+
+
+def test_one_truth_table_for_synthetic(tmp_path):
+    for value in ("1", "true", " Yes ", "synthetic", 1, np.int8(1), b"1", 1.0, [0, 1]):
+        assert synthetic_flag(value), value
+    for value in ("0", "false", "", "no", "None", 0, np.int8(0), b"0", np.nan, 0.0):
+        assert not synthetic_flag(value), value
+    cfg = load_config(write_config(tmp_path / "c.toml", data={"synthetic": False}))
+    assert not is_synthetic(cfg, {"synthetic": 0}, {})
+    assert is_synthetic(cfg, {}, xr.Dataset(attrs={"synthetic": "true"}))
+    real_cfg_synthetic = load_config(write_config(tmp_path / "d.toml", data={"synthetic": True}))
+    assert is_synthetic(real_cfg_synthetic)
+
+
+def test_statistics_without_means_are_an_error_not_zeros(tmp_path):
+    """verify-sounding used to put zero means where error_stats.nc had none."""
+    path = _drift_sounding(tmp_path / "drift.cdf", u_obs=6.0, v=-3.0)
+    out = tmp_path / "out"
+    _write_stats(out, std_low=0.2, std_high=0.2)
+    with xr.open_dataset(out / "error_stats.nc") as st:
+        st = st.load()
+    st.drop_vars(["mean_east"]).to_netcdf(out / "error_stats.nc")
+    with pytest.raises(DataError, match="error_stats.nc: missing variable"):
+        from pipeline.stages import verify_sounding
+
+        verify_sounding.run(_cfg(out), _rep(), sounding=str(path), wind="sounding")
