@@ -4,6 +4,7 @@ one truth table for "synthetic", no statistics silently replaced."""
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 import xarray as xr
 
@@ -58,3 +59,26 @@ def test_statistics_without_means_are_an_error_not_zeros(tmp_path):
         from pipeline.stages import verify_sounding
 
         verify_sounding.run(_cfg(out), _rep(), sounding=str(path), wind="sounding")
+
+
+def test_recordings_show_a_no_data_update(tmp_path):
+    """Issue 14 item 1: a no-data update (no P_opt, its trajectory not flown) is recorded as
+    such in the day and campaign decision logs, not as a stop."""
+    from pipeline.recording.common import recording_content
+    from tests.test_recording import DAYS, write_outputs
+
+    cfg = load_config(write_outputs(tmp_path))
+    out = cfg.out_dir
+    dec = pd.read_csv(out / "decisions.csv", dtype={"reason": object})
+    first = (dec["day"].str.startswith(DAYS[0].isoformat())) & (dec["lead_h"] == 30)
+    dec.loc[first, ["p_opt", "decision", "reason"]] = [np.nan, "no-data", "forecast init x missing"]
+    dec.to_csv(out / "decisions.csv", index=False)
+    with xr.open_dataset(out / "optimize.nc") as opt:
+        opt = opt.load()
+    opt["lat_pred"][0, 0] = np.nan
+    opt["lon_pred"][0, 0] = np.nan
+    opt.to_netcdf(out / "optimize.nc")
+    paths = record.run(cfg, Reporter(-1))
+    for path in (paths[0], paths[-1]):
+        text = " ".join(" ".join(rows) for rows in recording_content(path).values())
+        assert "fc-30: no-data" in text, path.name
