@@ -23,7 +23,7 @@ from rerun.chunk import RrdReader
 from pipeline.config import load_config
 from pipeline.constants import R_EARTH_M
 from pipeline.errors import DataError, InputError
-from pipeline.io.products import outcome_text
+from pipeline.io.products import open_optimize, outcome_text, read_error_stats
 from pipeline.recording.campaign import (
     BLOCK,
     CampaignData,
@@ -247,16 +247,19 @@ def test_nice_ticks():
     assert str(nice_ticks(0.0, 4.0, 5)[0]) == "0.0"  # not "-0.0"
 
 
+def first_day_data(cfg):
+    """What the record stage gathers for the first campaign day."""
+    decisions = record.read_decisions(cfg.out_dir / "decisions.csv")
+    stats = read_error_stats(cfg.out_dir / "error_stats.nc", record.lead_sources(decisions))
+    with open_optimize(cfg.out_dir / "optimize.nc") as opt:
+        return record.day_data(cfg, DAYS[0], decisions, opt, stats)
+
+
 def test_map_opens_on_the_flight(recorded):
     """The blueprint's zoom shows the whole flight (zone, tracks, ellipses) in the map view,
     not much more, and the grid spans exactly the framed extent (the viewer centres on it)."""
     cfg, paths = recorded
-    decisions = record.read_decisions(cfg.out_dir / "decisions.csv")
-    with (
-        xr.open_dataset(cfg.out_dir / "optimize.nc") as opt,
-        xr.open_dataset(cfg.out_dir / "error_stats.nc") as stats,
-    ):
-        data = record.day_data(cfg, DAYS[0], decisions, opt, stats)
+    data = first_day_data(cfg)
     rings, _ = ellipse_rings(data)
     frame = map_frame(data, rings)
     (zoom,) = blueprint_values(paths[0], "MapZoom:zoom")
@@ -292,12 +295,7 @@ def test_map_opens_on_the_flight(recorded):
 def test_no_data_update_in_the_day_recording(recorded, tmp_path):
     """A no-data update: its row says so with its reason, no curve, its legend entry greyed."""
     cfg, _ = recorded
-    decisions = record.read_decisions(cfg.out_dir / "decisions.csv")
-    with (
-        xr.open_dataset(cfg.out_dir / "optimize.nc") as opt,
-        xr.open_dataset(cfg.out_dir / "error_stats.nc") as stats,
-    ):
-        data = record.day_data(cfg, DAYS[0], decisions, opt, stats)
+    data = first_day_data(cfg)
     nan = np.full(data.p_hat.shape[1], np.nan)
     data = dataclasses.replace(
         data,
