@@ -12,12 +12,12 @@ import pytest
 from pipeline.atmosphere.sounding_field import ProfileField
 from pipeline.atmosphere.standard import geometric_altitude_m, geopotential_altitude_m
 from pipeline.errors import DataError
+from pipeline.io.inspect import describe_sounding
 from pipeline.io.soundings import (
     Profile,
-    describe_sounding,
     detect_format,
     open_sounding,
-    open_soundings,
+    read_soundings,
     wind_components,
 )
 
@@ -306,7 +306,7 @@ def test_igra2_raw(tmp_path):
     path = tmp_path / "USM00072357-data.txt"
     path.write_text(text)
     assert detect_format(path) == "igra2-raw"
-    both = open_soundings(path)
+    both = read_soundings(path)
     assert len(both) == 2
     s = both[0]
     assert s.station == "USM00072357" and (s.station_lat, s.station_lon) == (35.18, -97.44)

@@ -23,7 +23,7 @@ import xarray as xr
 
 from pipeline.errors import DataError, InputError
 from pipeline.io.readers import check_region, expand_paths, grid_spacing_deg, open_dataset_any
-from pipeline.io.soundings import describe_sounding
+from pipeline.io.soundings import detect_format, path_length_m, read_soundings
 from pipeline.report import Reporter
 
 MAX_LISTED = 12
@@ -87,6 +87,43 @@ def describe_gridded(path: Path, site=None) -> str:
     if site is not None:
         check_region(ds, site.lat, site.lon, path)
         lines.append(f"  launch base {site.name} ({site.lat:g}, {site.lon:g}): inside the region")
+    return "\n".join(lines)
+
+
+def describe_sounding(path: str | Path) -> str | None:
+    """One-paragraph description of a sounding file for `inspect`, or None if not a sounding."""
+    if detect_format(path) is None:
+        return None
+    soundings = read_soundings(path)
+    s = soundings[0]
+    p = s.profile
+    removed = ", ".join(f"{k} {v}" for k, v in s.removed.items() if v) or "none"
+    where = (
+        f"station {s.station_lat:.4f}, {s.station_lon:.4f}"
+        if s.station_lat is not None
+        else "no station position"
+    )
+    lines = [
+        f"{Path(path)}: radiosonde, {s.format}"
+        + (f", {len(soundings)} soundings (first shown)" if len(soundings) > 1 else ""),
+        f"  station {s.station or '?'}; launch "
+        f"{np.datetime_as_string(s.launch_time, 'm') if s.launch_time is not None else '?'}"
+        f" UTC; {where}",
+        f"  profile: {len(p.altitude_m)} levels of {s.n_rows} rows, "
+        f"{p.altitude_m[0]:.0f}-{p.altitude_m[-1]:.0f} m, "
+        f"{p.pressure_pa[0] / 100:.1f}-{p.pressure_pa[-1] / 100:.1f} hPa, "
+        f"max wind {np.hypot(p.u, p.v).max():.1f} m/s; removed: {removed}"
+        + (f"; filled p/T {s.filled}" if s.filled else ""),
+    ]
+    if s.track is not None:
+        t = s.track
+        dur = (t.time[-1] - t.time[0]) / np.timedelta64(1, "s")
+        lines.append(
+            f"  track: {len(t.time)} GPS fixes over {dur / 60:.0f} min, "
+            f"path {path_length_m(t.lat, t.lon)[-1] / 1e3:.1f} km"
+        )
+    else:
+        lines.append("  track: none (no positions in this format)")
     return "\n".join(lines)
 
 

@@ -10,9 +10,10 @@ canonical layout of docs/ARCHITECTURE.md:
 - forecast: dims ``(init, step, level, lat, lon)``, ``init`` datetime64[ns], ``step``
   timedelta64[ns], coordinate ``valid_time (init, step)``; same variables.
 
-Variables are recognised by name (:data:`VARIABLE_MAP`, case-insensitive) or by their CF
-``standard_name`` / cfgrib ``GRIB_cfName``; coordinates by ``standard_name``/``units`` first and
-by name second; units are converted with the :data:`UNITS` table (pvlib style). Every problem is
+Variables are recognised by name (:data:`~pipeline.io.conventions.VARIABLE_MAP`,
+case-insensitive) or by their CF ``standard_name`` / cfgrib ``GRIB_cfName``; coordinates by
+``standard_name``/``units`` first and by name second; units are converted with the
+:data:`~pipeline.io.conventions.UNITS` table (pvlib style). Every problem is
 one :class:`~pipeline.errors.DataError` naming the file and the variable.
 
 Data stay lazy: each file is opened with dask chunks of about :data:`CHUNK_BYTES` along the
@@ -34,153 +35,31 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from pipeline.constants import G0_M_S2
 from pipeline.errors import DataError
-
-REQUIRED = ("u", "v", "t", "zg")
-"""Canonical variables every gridded input must hold."""
-
-VARIABLE_MAP: dict[str, tuple[str, ...]] = {
-    "u": (
-        "u",
-        "ua",
-        "ugrd",
-        "uwnd",
-        "u_component_of_wind",
-        "u-component_of_wind_isobaric",
-        "eastward_wind",
-    ),
-    "v": (
-        "v",
-        "va",
-        "vgrd",
-        "vwnd",
-        "v_component_of_wind",
-        "v-component_of_wind_isobaric",
-        "northward_wind",
-    ),
-    "t": ("t", "ta", "tmp", "air", "temperature", "temperature_isobaric", "air_temperature"),
-    "zg": (
-        "z",
-        "zg",
-        "gh",
-        "hgt",
-        "phi",
-        "geopotential",
-        "geopotential_isobaric",
-        "geopotential_height",
-        "geopotential_height_isobaric",
-    ),
-}
-"""Canonical name -> raw variable names seen in ERA5 (old/new CDS), CF, cfgrib and GFS files."""
-
-STANDARD_NAMES: dict[str, tuple[str, ...]] = {
-    "u": ("eastward_wind",),
-    "v": ("northward_wind",),
-    "t": ("air_temperature",),
-    "zg": ("geopotential", "geopotential_height"),
-}
-"""Canonical name -> CF standard names (``standard_name`` or cfgrib's ``GRIB_cfName``)."""
-
-DESCRIPTIONS = {
-    "u": "eastward wind",
-    "v": "northward wind",
-    "t": "air temperature",
-    "zg": "geopotential or geopotential height",
-}
-
-UNITS: dict[str, dict[str, tuple[float, float]]] = {
-    "wind": {
-        u: (1.0, 0.0)
-        for u in (
-            "m s-1",
-            "m/s",
-            "ms-1",
-            "m.s-1",
-            "m s^-1",
-            "meter/second",
-            "meters/second",
-            "metre/second",
-            "m sec-1",
-        )
-    }
-    | {u: (0.514444, 0.0) for u in ("knots", "knot", "kt", "kts")},
-    "temperature": {u: (1.0, 0.0) for u in ("k", "kelvin", "degk", "deg_k")}
-    | {u: (1.0, 273.15) for u in ("degc", "deg_c", "c", "celsius", "degrees_celsius")},
-    "height": {
-        u: (1.0 / G0_M_S2, 0.0) for u in ("m2 s-2", "m2/s2", "m2.s-2", "m2s-2", "j kg-1", "j/kg")
-    }
-    | {u: (1.0, 0.0) for u in ("m", "gpm", "meter", "meters", "metre", "metres", "gp m")},
-    "pressure": {
-        "pa": (1.0, 0.0),
-        "hpa": (100.0, 0.0),
-        "mb": (100.0, 0.0),
-        "mbar": (100.0, 0.0),
-        "millibar": (100.0, 0.0),
-        "millibars": (100.0, 0.0),
-        "kpa": (1000.0, 0.0),
-    },
-}
-"""Quantity -> normalised raw units -> (scale, offset): SI value = raw * scale + offset."""
-
-QUANTITY = {"u": "wind", "v": "wind", "t": "temperature", "zg": "height"}
-CANONICAL_ATTRS = {
-    "u": {"units": "m s-1", "standard_name": "eastward_wind", "long_name": "eastward wind"},
-    "v": {"units": "m s-1", "standard_name": "northward_wind", "long_name": "northward wind"},
-    "t": {"units": "K", "standard_name": "air_temperature", "long_name": "air temperature"},
-    "zg": {
-        "units": "m",
-        "standard_name": "geopotential_height",
-        "long_name": "geopotential height",
-    },
-}
-
-LEVEL_NAMES = (
-    "level",
-    "pressure_level",
-    "isobaricinhpa",
-    "isobaricinpa",
-    "plev",
-    "lev",
-    "pressure",
-    "air_pressure",
-    "pres",
+from pipeline.io.conventions import (
+    CANONICAL_ATTRS,
+    DESCRIPTIONS,
+    INIT_NAMES,
+    LAT_NAMES,
+    LAT_UNITS,
+    LEVEL_NAMES,
+    LON_NAMES,
+    LON_UNITS,
+    QUANTITY,
+    REQUIRED,
+    STANDARD_NAMES,
+    STEP_NAMES,
+    STEP_UNITS,
+    TIME_NAMES,
+    UNITS,
+    VARIABLE_MAP,
+    norm_units,
 )
-LAT_NAMES = ("latitude", "lat", "nav_lat")
-LON_NAMES = ("longitude", "lon", "nav_lon")
-INIT_NAMES = ("init_time", "init", "forecast_reference_time", "reftime", "run_time")
-STEP_NAMES = ("step", "lead_time", "leadtime", "forecast_period", "lead")
-TIME_NAMES = ("time", "valid_time", "date", "datetime")
-LAT_UNITS = ("degrees_north", "degree_north", "degree_n", "degrees_n", "degreen", "degreesn")
-LON_UNITS = ("degrees_east", "degree_east", "degree_e", "degrees_e", "degreee", "degreese")
-STEP_UNITS = {
-    "hours": "h",
-    "hour": "h",
-    "h": "h",
-    "hr": "h",
-    "hrs": "h",
-    "minutes": "min",
-    "minute": "min",
-    "min": "min",
-    "seconds": "s",
-    "second": "s",
-    "s": "s",
-    "sec": "s",
-    "days": "D",
-    "day": "D",
-    "d": "D",
-}
 
 CHUNK_BYTES = 64 * 2**20
 """Target size of one dask chunk along the time (init) axis [bytes]."""
 
 FALSE_WORDS = ("", "0", "false", "no", "off", "none")
-
-
-def _norm_units(units: object) -> str:
-    """Units text in a comparable form: lower case, ``**`` and ``^`` dropped, single spaces."""
-    text = str(units).strip().lower().replace("**", "").replace("^", "")
-    return " ".join(text.split())
 
 
 def _units_of(var: xr.DataArray) -> str | None:
@@ -308,7 +187,7 @@ def _axis_of(raw: xr.Dataset, name: str) -> str | None:
     """Which axis the coordinate ``name`` is: 'lat', 'lon', 'level', 'init', 'step', 'time'."""
     lname = name.lower()
     sn = _coord_attr(raw, name, "standard_name").lower()
-    units = _norm_units(_coord_attr(raw, name, "units"))
+    units = norm_units(_coord_attr(raw, name, "units"))
     dtype = raw[name].dtype if name in raw.variables else None
     if sn == "latitude" or units in LAT_UNITS or lname in LAT_NAMES:
         return "lat"
@@ -340,7 +219,7 @@ def _level_pa(raw: xr.Dataset, dim: str, path: Path) -> np.ndarray:
     for name in names:
         if name not in raw.variables:
             continue
-        units = _norm_units(_coord_attr(raw, name, "units"))
+        units = norm_units(_coord_attr(raw, name, "units"))
         if units in UNITS["pressure"]:
             scale, _ = UNITS["pressure"][units]
             return np.asarray(raw[name].values, dtype="float64") * scale
@@ -356,7 +235,7 @@ def _step_timedelta(values: np.ndarray, units: str, name: str, path: Path) -> np
     values = np.asarray(values)
     if values.dtype.kind == "m":
         return values.astype("timedelta64[ns]")
-    unit = STEP_UNITS.get(_norm_units(units).split(" since ")[0])
+    unit = STEP_UNITS.get(norm_units(units).split(" since ")[0])
     if unit is None:
         raise DataError(
             f"{path}: step coordinate '{name}': unknown units {units!r}; expected "
@@ -516,14 +395,14 @@ def canonicalize(
             )
         units = _units_of(var)
         table = UNITS[QUANTITY[name]]
-        if units is None or _norm_units(units) not in table:
+        if units is None or norm_units(units) not in table:
             raise DataError(
                 f"{path}: variable '{rawname}' ({name}): unknown units {units!r}; "
                 f"expected one of {sorted(table)}"
             )
         time_axis = next((d for d in var.dims if rename[str(d)] in ("time", "init")), None)
         var = var.chunk({time_axis: _chunk_len(var, time_axis)} if time_axis else {})
-        scale, offset = table[_norm_units(units)]
+        scale, offset = table[norm_units(units)]
         if scale != 1.0 or offset != 0.0:
             var = var * scale + offset
         var = var.drop_vars(list(var.coords)).rename(rename)
