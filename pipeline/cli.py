@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from pipeline.errors import InputError
-from pipeline.report import Reporter
+from pipeline.report import Reporter, route_library_output
 
 # command -> (module, help). Every module has ``run(cfg, rep, **options) -> list[Path]``,
 # except `inspect` and `hotair` which take file paths (see their modules).
@@ -134,6 +134,7 @@ def dispatch(args: argparse.Namespace, rep: Reporter) -> list[Path]:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     rep = Reporter(-1 if args.quiet else args.verbose)
+    route_library_output(rep.verbosity)
     t0 = time.monotonic()
     try:
         dispatch(args, rep)

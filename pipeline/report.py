@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import sys
 import time
 from collections.abc import Iterable, Iterator
@@ -62,3 +63,23 @@ class Reporter:
                 )
         if show:
             print(file=self.stream, flush=True)
+
+
+LIBRARY_LOG_FORMAT = "%(name)s: %(levelname)s: %(message)s"
+
+
+def route_library_output(verbosity: int) -> None:
+    """Log records and Python warnings of the libraries (cfgrib, xarray, dask, ...) reach
+    stderr only with -v (warnings and above) or -vv (everything); at the default verbosity
+    the user sees the pipeline's own one-line messages only."""
+    logging.captureWarnings(True)
+    root = logging.getLogger()
+    for handler in list(root.handlers):
+        root.removeHandler(handler)
+    if verbosity >= 1:
+        handler: logging.Handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter(LIBRARY_LOG_FORMAT))
+        root.setLevel(logging.DEBUG if verbosity >= 2 else logging.WARNING)
+    else:
+        handler = logging.NullHandler()  # replaces logging's last-resort stderr handler
+    root.addHandler(handler)

@@ -78,6 +78,8 @@ _WIND_UNITS = (
     "meter/second",
     "meters/second",
     "metre/second",
+    "meter/sec",
+    "meters/sec",
     "m sec-1",
 )
 UNITS: dict[str, dict[str, tuple[float, float]]] = {
@@ -98,6 +100,7 @@ UNITS: dict[str, dict[str, tuple[float, float]]] = {
         "pa": (1.0, 0.0),
         "hpa": (100.0, 0.0),
         "hectopascal": (100.0, 0.0),
+        "hectopascals": (100.0, 0.0),
         "mb": (100.0, 0.0),
         "mbar": (100.0, 0.0),
         "millibar": (100.0, 0.0),

@@ -76,6 +76,7 @@ def describe_gridded(path: Path, site=None) -> str:
     lines += [
         "  variables: " + ", ".join(_variable(ds, n) for n in ds.data_vars),
         "  levels [hPa]: " + _axis(ds["level"].values / 100.0),
+        *([f"  not read: {ds.attrs['dropped']}"] if ds.attrs.get("dropped") else []),
         "  region: " + _range(ds["lat"].values, "lat") + ", " + _range(ds["lon"].values, "lon"),
     ]
     if kind == "analysis":

@@ -55,6 +55,7 @@ from pipeline.io.conventions import (
     VARIABLE_MAP,
     norm_units,
 )
+from pipeline.io.soundings.detect import KINDS as SOUNDING_KINDS
 
 CHUNK_BYTES = 64 * 2**20
 """Target size of one dask chunk along the time (init) axis [bytes]."""
@@ -91,6 +92,32 @@ def _file_format(path: Path) -> str:
     raise DataError(f"{path}: not a netCDF or GRIB file ({what})")
 
 
+FORMAT_NAMES = {
+    b"CDF\x01": "netCDF-3 (classic)",
+    b"CDF\x02": "netCDF-3 (64-bit offset)",
+    b"CDF\x05": "netCDF-3 (64-bit data)",
+    b"\x89HDF": "netCDF-4 (HDF5)",
+}
+
+
+def format_name(path: Path) -> str:
+    """What the file is, from its first bytes: 'netCDF-3 (classic)', 'netCDF-4 (HDF5)',
+    'GRIB2', ...; 'unknown' for anything else."""
+    with open(path, "rb") as fh:
+        head = fh.read(1024)
+    if head[:4] in FORMAT_NAMES:
+        return FORMAT_NAMES[head[:4]]
+    at = head.find(b"GRIB")
+    return f"GRIB{head[at + 7]}" if at >= 0 and len(head) > at + 7 else "unknown"
+
+
+KINDS_READ = (
+    "the readers read gridded analyses and forecasts (u, v, t and z or gh on pressure levels, "
+    f"in netCDF or GRIB) and radiosonde files ({SOUNDING_KINDS})"
+)
+"""Every kind of file the package reads, for messages about files of other kinds."""
+
+
 def _check_netcdf3_size(path: Path) -> None:
     """DataError if a classic (CDF-1/2) file is shorter than its header says.
 
@@ -112,35 +139,100 @@ def _check_netcdf3_size(path: Path) -> None:
         ) from None
 
 
+GRIB_FILTER = {"typeOfLevel": "isobaricInhPa"}
+"""The GRIB messages read: pressure levels only."""
+
+
 def _open_raw(path: Path) -> xr.Dataset:
     """Open one file lazily (no dask yet) with times decoded and timedeltas left numeric."""
     fmt = _file_format(path)
     kwargs: dict = {"decode_timedelta": False, "cache": False}
-    if fmt == "grib":
-        try:
-            import cfgrib  # noqa: F401
-        except ImportError:
-            raise DataError(
-                f"{path}: GRIB files need cfgrib and eccodes: install the `grib` extra "
-                "(pip install 'balloon-pipeline[grib]')"
-            ) from None
-        kwargs |= {
-            "engine": "cfgrib",
-            "backend_kwargs": {"indexpath": "", "filter_by_keys": {"typeOfLevel": "isobaricInhPa"}},
-        }
-    else:
-        kwargs["engine"] = "netcdf4"
-        _check_netcdf3_size(path)
     try:
-        return xr.open_dataset(path, **kwargs)
+        if fmt == "grib":
+            return _open_grib(path, kwargs)
+        _check_netcdf3_size(path)
+        try:
+            return xr.open_dataset(path, engine="netcdf4", **kwargs)
+        except ValueError:  # times it cannot decode: open undecoded to say what the file is
+            return xr.open_dataset(path, engine="netcdf4", decode_times=False, **kwargs)
+    except DataError:
+        raise
     except Exception as err:  # netCDF-C, HDF5 and ecCodes raise assorted types
         raise DataError(
             f"{path}: cannot open ({fmt}, truncated or corrupt?): {type(err).__name__}: {err}"
         ) from None
 
 
+def _open_grib(path: Path, kwargs: dict) -> xr.Dataset:
+    """The pressure-level messages of a GRIB file as one dataset: every variable, each on the
+    levels (and steps, times) all recognised variables share; ``attrs["dropped"]`` says what
+    was left out (cfgrib alone keeps the first variable's levels and skips the others)."""
+    try:
+        import cfgrib
+    except ImportError:
+        raise DataError(
+            f"{path}: GRIB files need cfgrib and eccodes: install the `grib` extra "
+            "(pip install 'balloon-pipeline[grib]')"
+        ) from None
+    backend = {"indexpath": "", "filter_by_keys": GRIB_FILTER, "errors": "raise"}
+    parts = cfgrib.open_datasets(str(path), backend_kwargs=backend, **kwargs)
+    if not parts:
+        raise DataError(f"{path}: GRIB file without messages on pressure levels (isobaricInhPa)")
+    if len(parts) == 1:
+        return parts[0]
+    used = [ds for ds in parts if any(_canonical_name(ds[k]) for k in ds.data_vars)] or parts
+    dims = sorted({str(d) for ds in used for d in ds.dims if d in ds.coords})
+    shared: dict[str, np.ndarray] = {}
+    notes = []
+    for dim in dims:
+        having = [ds for ds in used if dim in ds.dims]
+        values = functools.reduce(np.intersect1d, [ds[dim].values for ds in having])
+        union = functools.reduce(np.union1d, [ds[dim].values for ds in having])
+        if values.size < union.size:
+            shared[dim] = values
+            lost_values = np.setdiff1d(union, values)[:: -1 if dim == "isobaricInhPa" else 1]
+            lost = ", ".join(_coord_text(v) for v in lost_values)
+            what = f"levels {lost} hPa" if dim == "isobaricInhPa" else f"{dim} {lost}"
+            short = sorted(
+                str(k) for ds in having if ds.sizes[dim] > values.size for k in ds.data_vars
+            )
+            notes.append(f"{what} dropped (only {', '.join(short)} have them)")
+        if values.size == 0:
+            raise DataError(
+                f"{path}: the variables {sorted(str(k) for ds in having for k in ds.data_vars)} "
+                f"share no {dim} values; expected common pressure levels"
+            )
+    merged = xr.merge(
+        [ds.sel({d: v for d, v in shared.items() if d in ds.dims}) for ds in used],
+        join="exact",
+        compat="override",
+        combine_attrs="drop_conflicts",
+    )
+    merged.attrs["dropped"] = "; ".join(notes)
+    return merged
+
+
+def _coord_text(value) -> str:
+    """One coordinate value as text: levels in hPa, steps in hours."""
+    if np.issubdtype(np.asarray(value).dtype, np.timedelta64):
+        return f"{value / np.timedelta64(1, 'h'):g} h"
+    if np.issubdtype(np.asarray(value).dtype, np.datetime64):
+        return np.datetime_as_string(value, unit="m")
+    return f"{value:g}"
+
+
 # ---------------------------------------------------------------------------------------------
 # Recognising variables and axes
+
+
+def _canonical_name(var: xr.DataArray) -> str | None:
+    """The canonical name (u, v, t, zg) of a raw variable, by name or CF standard name."""
+    lname = str(var.name).lower()
+    cf = str(var.attrs.get("standard_name", var.attrs.get("GRIB_cfName", "")))
+    for name in VARIABLE_MAP:
+        if lname in VARIABLE_MAP[name] or cf in STANDARD_NAMES[name]:
+            return name
+    return None
 
 
 def _find_variable(raw: xr.Dataset, name: str, path: Path) -> str | None:
@@ -306,13 +398,14 @@ def canonicalize(
     makes it a forecast. Variables of ``require`` must be present.
     """
     found = {name: _find_variable(raw, name, path) for name in VARIABLE_MAP}
-    _require(path, require, [n for n in found if found[n] is not None], list(raw.data_vars))
     found = {n: k for n, k in found.items() if k is not None}
     if not found:
         raise DataError(
-            f"{path}: none of u, v, t, z/zg found; data contains "
-            f"{sorted(str(k) for k in raw.data_vars)}"
+            f"{path}: a well-formed {format_name(path)} file of a kind not read here: none of "
+            f"u, v, t, z/zg among its variables {sorted(str(k) for k in raw.variables)}; "
+            f"{KINDS_READ}"
         )
+    _require(path, require, list(found), list(raw.data_vars))
 
     # Axes of the data variables; scalar coordinates count for time/init/step.
     first = raw[next(iter(found.values()))]

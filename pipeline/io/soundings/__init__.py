@@ -3,6 +3,7 @@
 - :mod:`~pipeline.io.soundings.arm`: ARM sonde netCDF (GPS track and winds at 1 Hz);
 - :mod:`~pipeline.io.soundings.wyoming`: University of Wyoming TEXT:LIST;
 - :mod:`~pipeline.io.soundings.igra2`: IGRA v2 station files, raw and derived;
+- :mod:`~pipeline.io.soundings.raob`: NOAA/ESRL radiosonde database netCDF (many per file);
 
 each into the canonical :class:`~pipeline.io.soundings.core.Sounding`. Morani et al. (2009)
 Sec. V.A compare predictions with real soundings flown at launch hour; these readers give
@@ -21,6 +22,7 @@ from pipeline.io.soundings.core import (
 from pipeline.io.soundings.detect import detect_format, open_sounding, read_soundings
 from pipeline.io.soundings.geodesy import great_circle_m, path_length_m
 from pipeline.io.soundings.igra2 import read_igra2
+from pipeline.io.soundings.raob import read_raob
 from pipeline.io.soundings.wyoming import read_wyoming
 
 __all__ = [
@@ -35,6 +37,7 @@ __all__ = [
     "path_length_m",
     "read_arm",
     "read_igra2",
+    "read_raob",
     "read_soundings",
     "read_wyoming",
     "wind_components",

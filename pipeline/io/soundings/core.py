@@ -22,7 +22,7 @@ REMOVAL_REASONS = ("missing", "qc_flagged", "dropout", "not_ascending", "descent
 its previous fix (telemetry or GPS dropout); the altitude is not above the highest level so
 far; the row follows the highest level (descent after burst)."""
 
-FORMATS = ("arm", "wyoming", "igra2-raw", "igra2-derived")
+FORMATS = ("arm", "wyoming", "igra2-raw", "igra2-derived", "raob")
 
 
 @dataclass(frozen=True)

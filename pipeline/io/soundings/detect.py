@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import DataError
-from pipeline.io.soundings import arm
+from pipeline.io.soundings import arm, raob
 from pipeline.io.soundings.core import Sounding
 from pipeline.io.soundings.igra2 import read_igra2
 from pipeline.io.soundings.wyoming import read_wyoming
@@ -19,10 +19,14 @@ READERS: dict[str, Callable[[Path], list[Sounding]]] = {
     "wyoming": lambda path: [read_wyoming(path)],
     "igra2-raw": read_igra2,
     "igra2-derived": read_igra2,
+    "raob": raob.read_raob,
 }
 """Format (:data:`~pipeline.io.soundings.core.FORMATS`) -> reader of every sounding in a file."""
 
-KINDS = "ARM sonde netCDF, University of Wyoming TEXT:LIST, or IGRA2 raw/derived text"
+KINDS = (
+    "ARM sonde netCDF, NOAA/ESRL RAOB netCDF, University of Wyoming TEXT:LIST, "
+    "or IGRA2 raw/derived text"
+)
 """The radiosonde kinds read, for messages."""
 
 
@@ -49,7 +53,9 @@ def detect_format(path: str | Path) -> str | None:
         names = netcdf_variables(path)
         if names is None:
             return None
-        return "arm" if set(arm.NEEDED) <= names else None
+        if set(arm.NEEDED) <= names:
+            return "arm"
+        return "raob" if set(raob.IDENTIFYING) <= names else None
     text = head.decode("utf-8", errors="replace")
     if text.startswith("#") and re.match(r"#\S{11} \d{4} \d\d \d\d", text):
         first = text.split("\n", 1)[0]
