@@ -449,29 +449,40 @@ def test_csv_columns_and_path_length(world):
 
 
 def test_glob_summary(world):
-    """summary.csv aggregates the six per-sounding tables by altitude (error statistics and
-    the ellipse coverage), recomputed here from the CSVs; each sounding has its recording."""
+    """summary.csv holds, per source and altitude, the statistics of the per-sounding tables
+    of that source (recomputed here from the CSVs of the runs that chose it); each sounding
+    has its recording."""
     for stem in world["truth"]:
         assert (world["out"] / "recordings" / f"verify-{stem}.rrd").stat().st_size > 0
     for name, run in world["runs"].items():
-        summary = run["summary"].set_index("altitude_m")
+        summary = run["summary"]
+        assert list(summary["source"].unique()) == [
+            "analysis",
+            *(f"fc-{lead:02d}" for lead in (66, 54, 42, 30, 18, 6)),
+            "sounding",
+        ]
+        mine = summary[summary["source"] == name].set_index("altitude_m")
         rows = pd.concat(run["tables"].values())
         by = rows.groupby("altitude_m")
-        assert (summary["n_soundings"] == 6).all()
-        np.testing.assert_allclose(summary["error_mean_m"], by["error_m"].mean(), rtol=1e-6)
-        np.testing.assert_allclose(summary["error_max_m"], by["error_m"].max(), rtol=1e-6)
-        np.testing.assert_allclose(summary["e_east_mean"], by["e_east"].mean(), atol=1e-6)
+        assert (mine["n"] == 6).all() and (mine["n_cut"] == 0).all()
+        # the season steps on the altitude grid (5 substeps of 50 m, all soundings at once),
+        # the CSVs sample by sample (10 s = 50 m): both midpoint schemes, within 0.5 m
+        np.testing.assert_allclose(mine["error_mean_m"], by["error_m"].mean(), atol=0.5)
+        t_h = by["t_s"].mean()
+        np.testing.assert_allclose(mine["e_east_bias"] * t_h, by["e_east"].mean() * t_h, atol=0.5)
+        np.testing.assert_allclose(mine["e_north_std"] * t_h, by["e_north"].std() * t_h, atol=0.5)
         if name == "analysis":
-            assert (summary["n_with_ellipse"] == 0).all() and summary["coverage"].isna().all()
+            assert (mine["n_ellipse"] == 0).all() and mine["inside_99.73"].isna().all()
             continue
         coverage = by["inside_ellipse"].mean()
-        np.testing.assert_allclose(summary["coverage"], coverage, atol=1e-6)
-        assert (summary["n_with_ellipse"] == 6).all()
+        np.testing.assert_allclose(mine["inside_99.73"], coverage, atol=1e-6)
+        assert (mine["n_ellipse"] == 6).all()
     # the gust sounding is outside the 6 h ellipse above 5 km, the others inside
-    cov = world["runs"]["fc-06"]["summary"].set_index("altitude_m")["coverage"]
+    summary = world["runs"]["fc-06"]["summary"].set_index(["source", "altitude_m"])
+    cov = summary.loc["fc-06", "inside_99.73"]
     print(
         f"\nfc-06 ellipse coverage at 20 km {cov[20_000.0]:.3f}; fc-66 "
-        f"{world['runs']['fc-66']['summary'].set_index('altitude_m')['coverage'][20_000.0]:.3f}"
+        f"{summary.loc[('fc-66', 20_000.0), 'inside_99.73']:.3f}"
     )
     assert cov[20_000.0] <= 5 / 6
 
@@ -532,7 +543,7 @@ def test_glob_skips_a_sounding_without_data(world, tmp_path):
     vs.run(cfg, rep, sounding=str(tmp_path / "*.cdf"), wind="forecast", lead=66)
     assert f"warning: {late}: flight" in rep.stream.getvalue()
     summary = pd.read_csv(tmp_path / "out" / "verify" / "summary.csv")
-    assert (summary["n_soundings"] == 1).all()
+    assert (summary.loc[summary["source"] == "fc-66", "n"] == 1).all()
     manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
     assert list(manifest["stages"]["verify-sounding"]["skipped"]) == [str(late)]
     # the one verified is the 2005-02-02 sounding of the world, same numbers

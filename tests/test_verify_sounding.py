@@ -202,14 +202,22 @@ def test_glob_summary_and_skips(tmp_path, capsys, real_samples):
     assert "c.cdf: wyoming sounding has no positions" in rep.stream.getvalue()
     summary = pd.read_csv(tmp_path / "out" / "verify" / "summary.csv")
     assert tmp_path / "out" / "verify" / "summary.csv" in written
-    assert (summary["n_soundings"] == 2).all()
+    assert tmp_path / "out" / "verify" / "summary.nc" in written
+    # the default config's gridded data are not there: the season has the sounding source
+    assert "season summary without analysis" in rep.stream.getvalue()
+    summary = summary[summary["source"] == "sounding"]
+    assert (summary["n"] == 2).all() and (summary["n_cut"] == 0).all()
     # b (perfect winds) is always inside; a is outside below 8 km, inside above
     low = summary["altitude_m"] < 8000.0
-    np.testing.assert_allclose(summary.loc[low, "coverage"], 0.5)
-    np.testing.assert_allclose(summary.loc[~low, "coverage"], 1.0)
-    np.testing.assert_allclose(summary["e_east_mean"], 0.5, atol=0.5 / 20.0)
+    np.testing.assert_allclose(summary.loc[low, "inside_99.73"], 0.5)
+    np.testing.assert_allclose(summary.loc[~low, "inside_99.73"], 1.0)
+    # e_east is 1 m/s (a) and 0 (b): bias 0.5, std 1/sqrt(2); position error e t_h
+    np.testing.assert_allclose(summary["e_east_bias"], 0.5, atol=0.5 / 20.0)
+    np.testing.assert_allclose(summary["e_east_std"], np.sqrt(0.5), atol=0.05)
+    t_h = (summary["altitude_m"] - 300.0) / 10.0
+    np.testing.assert_allclose(summary["dx_east_bias_m"], 0.5 * t_h, atol=1.0)
     out = capsys.readouterr().out
-    assert "2 soundings" in out and "ellipse coverage" in out
+    assert "season summary over 2 soundings" in out and "inside" not in out.split("\n")[0][:8]
 
 
 def test_recording_has_tracks_and_ellipses(tmp_path):

@@ -13,6 +13,7 @@ listed in the manifest); a single file is an error (exit 2).
 from __future__ import annotations
 
 import glob
+import io
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,11 +25,12 @@ from pipeline.atmosphere.sounding_field import ProfileField
 from pipeline.atmosphere.wind_field import AnalysisField, ForecastField
 from pipeline.coverage import brackets, forecast_inits_s
 from pipeline.errors import DataError, InputError
-from pipeline.io.atomic import write_csv_atomic
+from pipeline.io.atomic import write_csv_atomic, write_netcdf_atomic
 from pipeline.io.manifest import describe_inputs, update_manifest
 from pipeline.io.readers import open_analysis, open_forecast
 from pipeline.io.soundings import Sounding, Track, great_circle_m, open_sounding, path_length_m
 from pipeline.outputs import RECORDINGS_DIR
+from pipeline.report import Reporter
 from pipeline.stats.dispersion import PAPER_LEVEL, dispersion_ellipse, inside_ellipse
 from pipeline.stats.velocity import velocity_errors
 from pipeline.trajectory import integrate_ascents
@@ -116,7 +118,26 @@ def wind_source(
     lead_h: int | None,
     gridded: _Gridded | None,
 ) -> WindSource:
-    """The field the prediction flies through (see the module docstring).
+    """The field the prediction flies through (see the module docstring and
+    :func:`forecast_run`)."""
+    if wind == "sounding":
+        return WindSource(ProfileField(sounding.profile), None, "sounding profile", "sounding")
+    t = sounding.track.time
+    init = forecast_run(sounding, wind, lead_h, gridded)
+    if wind == "analysis":
+        field = AnalysisField.from_dataset(gridded.dataset(), t[0], t[-1])
+        return WindSource(field, None, "analysis at flight time", None)
+    field = ForecastField.from_dataset(gridded.dataset(), [init], valid_start=t[0], valid_end=t[-1])
+    effective = int((nominal_time(t[0]) - init) / np.timedelta64(1, "h"))
+    label = f"forecast init {_iso(init)[:13]} (lead {effective} h)"
+    return WindSource(field, np.zeros(1, dtype=int), label, f"fc-{lead_h:02d}")
+
+
+def forecast_run(
+    sounding: Sounding, wind: str, lead_h: int | None, gridded: _Gridded
+) -> np.datetime64 | None:
+    """Check that the gridded data cover the flight; the init time of the forecast run it
+    flies through (None for the analysis).
 
     The gridded sources are chosen as build-db chooses them, so that the fitted statistics
     apply: the analyses must bracket the flight without a gap (at most 1.5 analysis steps
@@ -124,8 +145,6 @@ def wind_source(
     before the sounding's synoptic hour minus LL, and its steps must bracket the flight.
     DataError (naming the sounding) where the data do not have them.
     """
-    if wind == "sounding":
-        return WindSource(ProfileField(sounding.profile), None, "sounding profile", "sounding")
     ds = gridded.dataset()
     t = sounding.track.time
     t0_s, t1_s = _seconds(t[[0, -1]])
@@ -139,8 +158,7 @@ def wind_source(
                 f"gap (they cover {_iso(ds['time'].values[0])} .. {_iso(ds['time'].values[-1])}"
                 f" every {native_s / 3600:g} h)"
             )
-        field = AnalysisField.from_dataset(ds, t[0], t[-1])
-        return WindSource(field, None, "analysis at flight time", None)
+        return None
     nominal = nominal_time(t[0])
     inits_s = _seconds(ds["init"].values)
     wanted_s = _seconds(nominal) - lead_h * 3600.0
@@ -160,10 +178,7 @@ def wind_source(
             f"{flight}: {run} needs steps at or before {lo_s / 3600:g} h and at or after "
             f"{hi_s / 3600:g} h; the data's steps are {have} h"
         )
-    field = ForecastField.from_dataset(ds, [init], valid_start=t[0], valid_end=t[-1])
-    effective = int((nominal - init) / np.timedelta64(1, "h"))
-    label = f"forecast init {_iso(init)[:13]} (lead {effective} h)"
-    return WindSource(field, np.zeros(1, dtype=int), label, f"fc-{lead_h:02d}")
+    return init
 
 
 # ----------------------------------------------------------------------------- statistics
@@ -251,6 +266,25 @@ class Verification:
     """:class:`pipeline.stats.dispersion.Ellipse` on the grid, or None."""
 
 
+def ellipse_test(table: pd.DataFrame, stats: ErrorStats | None, level: float):
+    """The Eq. (12) ellipses of ``level`` around the predictions of ``table`` (one row per
+    altitude: altitude_m, t_s, lat_pred, lon_pred, lat_obs, lon_obs) from ``stats``, and
+    whether each observed position is inside: (Ellipse or None, boolean Series with NA where
+    there is no prediction or no statistics)."""
+    inside = pd.Series([pd.NA] * len(table), dtype="boolean", index=table.index)
+    if stats is None:
+        return None, inside
+    z, t_h = table["altitude_m"].to_numpy(), table["t_s"].to_numpy()
+    lat_pred, lon_pred = table["lat_pred"].to_numpy(), table["lon_pred"].to_numpy()
+    _, std_e, _, std_n = stats.at(z)  # ellipses centred on the prediction (no bias shift)
+    ellipses = dispersion_ellipse(lat_pred, lon_pred, t_h, std_e, std_n, level=level)
+    have = np.isfinite(std_e) & np.isfinite(std_n) & np.isfinite(lat_pred)
+    observed = inside_ellipse(table["lat_obs"].to_numpy(), table["lon_obs"].to_numpy(), ellipses)
+    inside[:] = observed
+    inside[~have] = pd.NA
+    return ellipses, inside
+
+
 def verify(
     sounding: Sounding, source: WindSource, altitudes_m: np.ndarray, stats: ErrorStats | None
 ) -> Verification:
@@ -260,15 +294,35 @@ def verify(
     t_s = _seconds(tr.time) - _seconds(tr.time[:1])
     error_full = great_circle_m(lat_p, lon_p, tr.lat, tr.lon)
     path_full = path_length_m(tr.lat, tr.lon)
+    z = grid_altitudes(tr, altitudes_m)
+    lat_pred, lon_pred = (np.interp(z, tr.altitude_m, y) for y in (lat_p, lon_p))
+    table = comparison_table(tr, z, lat_pred, lon_pred)  # NaN propagates where the field ended
+    ellipses, inside = ellipse_test(table, stats, PAPER_LEVEL)
+    if ellipses is not None:
+        table["std_east"], table["std_north"] = stats.at(z)[1::2]
+        table["ellipse_east_m"] = ellipses.semi_east_m
+        table["ellipse_north_m"] = ellipses.semi_north_m
+    table["inside_ellipse"] = inside
+    return Verification(
+        sounding, source.label, t_s, lat_p, lon_p, error_full, path_full, table, ellipses
+    )
 
-    z = altitudes_m[(altitudes_m > tr.altitude_m[0]) & (altitudes_m <= tr.altitude_m[-1])]
+
+def grid_altitudes(track: Track, altitudes_m: np.ndarray) -> np.ndarray:
+    """The grid altitudes the track passes through (above its first fix, up to its top). [m]"""
+    return altitudes_m[(altitudes_m > track.altitude_m[0]) & (altitudes_m <= track.altitude_m[-1])]
+
+
+def comparison_table(track: Track, z, lat_pred, lon_pred) -> pd.DataFrame:
+    """Observed against predicted at grid altitudes ``z``: positions, the position error, the
+    path flown and the Eq. (1) velocity errors (actual minus predicted)."""
+    t_s = _seconds(track.time) - _seconds(track.time[:1])
 
     def at_z(y):
-        return np.interp(z, tr.altitude_m, y)
+        return np.interp(z, track.altitude_m, y)
 
     t_h = at_z(t_s)
-    lat_obs, lon_obs = at_z(tr.lat), at_z(tr.lon)
-    lat_pred, lon_pred = at_z(lat_p), at_z(lon_p)  # NaN propagates where the field ended
+    lat_obs, lon_obs = at_z(track.lat), at_z(track.lon)
     e_east, e_north = velocity_errors(lat_pred, lon_pred, lat_obs, lon_obs, t_h)
     table = pd.DataFrame(
         {
@@ -279,50 +333,158 @@ def verify(
             "lat_obs": lat_obs,
             "lon_obs": lon_obs,
             "error_m": great_circle_m(lat_pred, lon_pred, lat_obs, lon_obs),
-            "path_m": at_z(path_full),
+            "path_m": at_z(path_length_m(track.lat, track.lon)),
             "e_east": e_east,
             "e_north": e_north,
         }
     )
     table["error_pct_path"] = 100.0 * table["error_m"] / table["path_m"].where(table["path_m"] > 0)
-    ellipses = None
-    inside = pd.Series([pd.NA] * len(z), dtype="boolean")
-    if stats is not None:
-        _, std_e, _, std_n = stats.at(z)  # ellipses centred on the prediction (no bias shift)
-        ellipses = dispersion_ellipse(lat_pred, lon_pred, t_h, std_e, std_n, level=PAPER_LEVEL)
-        have = np.isfinite(std_e) & np.isfinite(std_n) & np.isfinite(lat_pred)
-        inside = pd.Series(inside_ellipse(lat_obs, lon_obs, ellipses), dtype="boolean")
-        inside[~have] = pd.NA
-        table["std_east"], table["std_north"] = std_e, std_n
-        table["ellipse_east_m"] = ellipses.semi_east_m
-        table["ellipse_north_m"] = ellipses.semi_north_m
-    table["inside_ellipse"] = inside
-    return Verification(
-        sounding, source.label, t_s, lat_p, lon_p, error_full, path_full, table, ellipses
+    return table
+
+
+SEASON_SUBSTEPS = 5
+"""Midpoint steps per altitude-grid interval of the season's predictions (50 m at a 250 m
+grid: about 10 s of a 5 m/s ascent, the resolution of a radiosonde's reported levels)."""
+
+
+def season_predictions(field, soundings: list[Sounding], runs, altitudes_m: np.ndarray):
+    """Predicted (lat, lon) [deg], shape (n soundings, m altitudes), of every sounding at
+    once along its own altitude-time profile through ``field`` (run ``runs[i]``), stepping
+    on the altitude grid (:data:`SEASON_SUBSTEPS` per interval, as build-db); NaN above a
+    sounding's top and from where its prediction left the data."""
+    tracks = [s.track for s in soundings]
+    t_h = np.stack(
+        [
+            np.interp(
+                altitudes_m,
+                tr.altitude_m,
+                _seconds(tr.time) - _seconds(tr.time[:1]),
+                left=0.0,
+                right=np.nan,
+            )
+            for tr in tracks
+        ]
+    )
+    traj = integrate_ascents(
+        field,
+        np.array([_seconds(tr.time[:1])[0] for tr in tracks]),
+        np.array([tr.lat[0] for tr in tracks]),
+        np.array([tr.lon[0] for tr in tracks]),
+        altitudes_m,
+        t_h,
+        run=runs,
+        launch_altitude_m=min(float(tr.altitude_m[0]) for tr in tracks),
+        substeps=SEASON_SUBSTEPS,
+    )
+    return traj.lat, traj.lon
+
+
+def season_tables(cfg, results: list[Verification], stats_of, altitudes_m, gridded, rep):
+    """Every sounding of ``results`` through every source of the season summary: the
+    per-sounding comparison tables with ``source`` and the coverage at each ellipse level.
+    ``stats_of(name)`` gives a source's statistics; ``gridded`` maps --wind to its data. A
+    source whose data cannot be opened is left out (warned); a sounding its data do not
+    cover is listed. Returns (tables, {source: reason or {sounding: reason}})."""
+    from pipeline.stages.verify_season import SEASON_LEVELS, inside_column, season_sources
+
+    soundings = [r.sounding for r in results]
+    top = max(float(s.track.altitude_m[-1]) for s in soundings)
+    grid = altitudes_m[altitudes_m <= top + altitudes_m[0]]
+    frames, skipped = [], {}
+    for name, wind, lead in season_sources(cfg.schedule.forecast_leads_h):
+        covered, inits = [], []
+        if wind != "sounding":
+            gridded.setdefault(wind, _Gridded(cfg, wind))
+            try:
+                ds = gridded[wind].dataset()
+            except DataError as err:
+                rep.warn(f"season summary without {name}: {err}")
+                skipped[name] = str(err)
+                continue
+        for s in soundings:
+            try:
+                inits.append(
+                    forecast_run(s, wind, lead, gridded[wind]) if wind != "sounding" else None
+                )
+            except DataError as err:
+                skipped.setdefault(name, {})[str(s.path)] = str(err)
+                continue
+            covered.append(s)
+        if not covered:
+            continue
+        starts = np.array([s.track.time[0] for s in covered])
+        ends = np.array([s.track.time[-1] for s in covered])
+        runs = np.arange(len(covered))
+        if wind == "analysis":
+            lat, lon = season_predictions(
+                AnalysisField.from_dataset(ds, starts, ends), covered, runs, grid
+            )
+        elif wind == "forecast":
+            field = ForecastField.from_dataset(ds, inits, valid_start=starts, valid_end=ends)
+            lat, lon = season_predictions(field, covered, runs, grid)
+        else:
+            rows = [season_predictions(ProfileField(s.profile), [s], None, grid) for s in covered]
+            lat, lon = (np.concatenate([r[k] for r in rows]) for k in (0, 1))
+        stats = stats_of(name)
+        for i, s in enumerate(covered):
+            z = grid_altitudes(s.track, grid)
+            at = np.searchsorted(grid, z)
+            table = comparison_table(s.track, z, lat[i, at], lon[i, at])
+            inside = {
+                inside_column(lv): ellipse_test(table, stats, lv)[1].to_numpy(
+                    float, na_value=np.nan
+                )
+                for lv in SEASON_LEVELS
+            }
+            frames.append(table.assign(source=name, **inside))
+    return pd.concat(frames, ignore_index=True), skipped
+
+
+def write_season(cfg, rep, results, chosen, stats, altitudes_m, gridded) -> list[Path]:
+    """OUT/verify/summary.csv, summary.nc and recordings/verify-season.rrd; prints the table."""
+    from pipeline.recording.season import record_season
+    from pipeline.stages.verify_season import (
+        format_table,
+        season_dataset,
+        season_sources,
+        summarise_season,
     )
 
+    silent = Reporter(-1, stream=io.StringIO())
 
-def summarise(results: list[Verification]) -> pd.DataFrame:
-    """Error by altitude over many soundings and the ellipse coverage."""
-    all_rows = pd.concat([r.table.assign(sounding=r.sounding.stem) for r in results])
-    grouped = all_rows.groupby("altitude_m")
-    out = pd.DataFrame(
-        {
-            "n_soundings": grouped["error_m"].count(),
-            "error_mean_m": grouped["error_m"].mean(),
-            "error_median_m": grouped["error_m"].median(),
-            "error_max_m": grouped["error_m"].max(),
-            "e_east_mean": grouped["e_east"].mean(),
-            "e_east_rms": grouped["e_east"].apply(lambda x: float(np.sqrt(np.nanmean(x**2)))),
-            "e_north_mean": grouped["e_north"].mean(),
-            "e_north_rms": grouped["e_north"].apply(lambda x: float(np.sqrt(np.nanmean(x**2)))),
-            "n_with_ellipse": grouped["inside_ellipse"].count(),
-            "coverage": grouped["inside_ellipse"].apply(
-                lambda x: float(x.dropna().astype(float).mean()) if x.notna().any() else np.nan
-            ),
-        }
-    ).reset_index()
-    return out
+    def stats_of(name: str):
+        if name == chosen:
+            return stats
+        stats_name = None if name == "analysis" else name
+        return load_error_stats(cfg.out_dir / "error_stats.nc", stats_name, silent)
+
+    tables, skipped = season_tables(cfg, results, stats_of, altitudes_m, gridded, rep)
+    names = [name for name, _, _ in season_sources(cfg.schedule.forecast_leads_h)]
+    summary = summarise_season(tables, names)
+    out = cfg.out_dir / "verify"
+    csv = write_csv_atomic(summary, out / "summary.csv", float_format="%.6f")
+    ds = season_dataset(summary, {"soundings": len(results), "config_sha256": cfg.sha256})
+    nc = write_netcdf_atomic(ds, out / "summary.nc")
+    rrd = record_season(ds, cfg.out_dir / RECORDINGS_DIR / "verify-season.rrd")
+    for path in (csv, nc, rrd):
+        rep.wrote(path)
+    cut = summary.groupby("source", sort=False)["n_cut"].max()
+    rep.result(
+        f"season summary over {len(results)} soundings (bias/std of Eq. 1 errors [m/s], of "
+        f"the position error [km], share inside the Eq. 12 ellipses):\n" + format_table(summary)
+    )
+    if cut.any():
+        rep.result(
+            "cut where the prediction left the data region (soundings, at most per altitude): "
+            + ", ".join(f"{k} {v}" for k, v in cut.items() if v)
+        )
+    for name, what in skipped.items():
+        if isinstance(what, dict):
+            rep.info(
+                f"season summary: {name}: {len(what)} of {len(results)} soundings not covered "
+                "by its data (listed in the manifest)"
+            )
+    return [csv, nc, rrd], skipped
 
 
 def _summary_line(r: Verification) -> str:
@@ -423,28 +585,20 @@ def run(cfg, rep, sounding=None, wind: str = "forecast", lead: int | None = None
             f"--sounding {sounding}: no sounding could be verified ({len(skipped)} skipped: "
             f"no GPS track, unreadable, or not covered by the {wind} data; see the warnings)"
         )
+    season_skipped = {}
     if is_glob:
-        summary = summarise(results)
-        path = write_csv_atomic(summary, out / "verify" / "summary.csv", float_format="%.6f")
-        rep.wrote(path)
-        written.append(path)
-        cov = pd.concat([r.table["inside_ellipse"] for r in results]).dropna()
-        rep.result(
-            f"{len(results)} soundings; median error over altitudes and soundings "
-            f"{np.nanmedian(summary['error_median_m']) / 1e3:.2f} km"
-            + (
-                f"; ellipse coverage {100 * cov.astype(float).mean():.1f} % of "
-                f"{len(cov)} altitude points"
-                if len(cov)
-                else ""
-            )
+        chosen = {"sounding": "sounding", "analysis": "analysis"}.get(wind, stats_source)
+        gridded_by_wind = {wind: gridded} if gridded is not None else {}
+        paths, season_skipped = write_season(
+            cfg, rep, results, chosen, stats, altitudes_m, gridded_by_wind
         )
+        written += paths
     update_manifest(
         cfg,
         "verify-sounding",
         timing_s=time.monotonic() - t_start,
         inputs=describe_inputs([r.sounding.path for r in results]),
         skipped=skipped,
-        extra={"wind": wind, "lead_h": lead},
+        extra={"wind": wind, "lead_h": lead, "season_skipped": season_skipped},
     )
     return written
