@@ -562,3 +562,76 @@ def test_glob_with_nothing_verifiable_and_missing_data(world, tmp_path):
     nowhere = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, analysis="nowhere/*.nc"))
     with pytest.raises(DataError, match="nowhere"):
         vs.run(nowhere, _rep(), sounding=str(tmp_path / "*.cdf"), wind="analysis")
+
+
+# ----------------------------------------------------------------------------- season
+
+
+def test_season_summary_with_a_sounding_leaving_the_region(world, tmp_path, capsys):
+    """The season summary over the six sondes and a seventh launched 2.6 deg east of the
+    site, near the tiny world's east edge (12.7 E): its predictions leave the data region, so
+    it is cut there and counted (n + n_cut = 7), not dropped. Per source: the analysis
+    reproduces the five plain sondes; the sonde's own profile reproduces all seven; the 66 h
+    forecasts spread wider than the 6 h ones (the tiny world's error std at the jet is
+    6.5 vs 2.8 m/s); the coverage of the Eq. (12) ellipses is reported per level."""
+    out = tmp_path / "out"
+    (out / "verify").mkdir(parents=True)
+    (out / "error_stats.nc").write_bytes((world["out"] / "error_stats.nc").read_bytes())
+    sondes = tmp_path / "sondes"
+    sondes.mkdir()
+    for stem in world["truth"]:
+        (sondes / f"{stem}.cdf").write_bytes((world["sondes"] / f"{stem}.cdf").read_bytes())
+    fix = world["truth"][_stem("2005-02-02")]
+    keys = ("alt_m", "u", "v", "pres_pa", "tdry_k")
+    drifter = _stem("2005-02-02", "E1")
+    write_arm_sonde(
+        sondes / f"{drifter}.cdf",
+        fix["time"],
+        fix["lat"],
+        fix["lon"] + 2.6,
+        *(fix[k] for k in keys),
+    )
+    cfg = load_config(world["config"]).with_out(out)
+    written = vs.run(cfg, _rep(), sounding=str(sondes / "*.cdf"), wind="analysis")
+    for name in ("verify/summary.csv", "verify/summary.nc", "recordings/verify-season.rrd"):
+        assert out / name in written, name
+    ds = xr.load_dataset(out / "verify" / "summary.nc")
+    assert list(ds["level"].values) == [0.5, 0.9, 0.9973]
+    summary = pd.read_csv(out / "verify" / "summary.csv").set_index(["source", "altitude_m"])
+    an = summary.loc["analysis"]
+    # every sonde reaches 22 km: each altitude counts it either verified or cut
+    assert ((an["n"] + an["n_cut"]) == 7).all()
+    assert an["n_cut"].iloc[0] == 0 and an.loc[20_000.0, "n_cut"] == 1
+    first_cut = an.index[an["n_cut"] > 0][0]
+    assert (an.loc[an.index >= first_cut, "n_cut"] == 1).all()  # cut once, stays cut
+    for lead in ("fc-66", "fc-06"):
+        assert summary.loc[(lead, 20_000.0), "n_cut"] == 1
+    own = summary.loc["sounding"]
+    assert (own["n"] == 7).all() and (own["n_cut"] == 0).all()
+    assert own["e_east_std"].abs().max() < 0.01 and own["dx_north_bias_m"].abs().max() < 2.0
+    assert (own["inside_99.73"] == 1.0).all()
+    wide = {
+        k: float(np.hypot(*summary.loc[(k, 20_000.0), ["e_east_std", "e_north_std"]]))
+        for k in ("fc-66", "fc-06")
+    }
+    assert wide["fc-66"] > 1.3 * wide["fc-06"]
+    stdout = capsys.readouterr().out
+    assert "season summary over 7 soundings" in stdout
+    assert "cut where the prediction left the data region" in stdout and "analysis 1" in stdout
+    row = summary.loc[("fc-06", 20_000.0)]
+    print(
+        f"\nseason at 20 km: fc-66 e std {wide['fc-66']:.2f} m/s, fc-06 {wide['fc-06']:.2f} m/s; "
+        f"fc-06 inside 50/90/99.73 %: {row['inside_50']:.2f}/{row['inside_90']:.2f}/"
+        f"{row['inside_99.73']:.2f} of {int(row['n_ellipse'])}; analysis cut from "
+        f"{first_cut:g} m"
+    )
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(out / "recordings" / "verify-season.rrd")
+    for entity in (
+        "/velocity_error/east_std/fc-06",
+        "/coverage/99.73/fc-66",
+        "/count/cut/analysis",
+    ):
+        chunks = reader.stream().filter(content=entity).to_chunks()
+        assert sum(c.num_rows for c in chunks) > 0, entity
