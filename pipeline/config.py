@@ -54,6 +54,9 @@ class Data:
     analysis: str
     forecast: str
     synthetic: bool = False
+    soundings: str = ""
+    """Glob of the radiosonde files: where `fetch --what soundings` writes them and where
+    `verify-sounding` reads them when no --sounding is given; "" = none."""
 
 
 @dataclass(frozen=True)
@@ -193,8 +196,10 @@ class Fetch:
     ecmwf_url: str = "https://data.ecmwf.int/forecasts"
     arco_url: str = "gs://gcp-public-data-arco-era5/ar/full_37-1h-0p25deg-chunk-1.zarr-v3"
     cds_url: str = "https://cds.climate.copernicus.eu/api"
-    igra2_url: str = "https://www.ncei.noaa.gov/data/integrated-global-radiosonde-archive/access"
-    wyoming_url: str = "https://weather.uwyo.edu/cgi-bin/sounding"
+    igra2_url: str = "https://www1.ncdc.noaa.gov/pub/data/igra"
+    """IGRA v2 root (siphon's): station files at data/data-por/<id>-data.txt.zip."""
+    wyoming_url: str = "https://weather.uwyo.edu/wsgi"
+    """University of Wyoming service (siphon's): sounding?type=TEXT:CSV&datetime=...&id=..."""
     dissemination_delay_h: float = 6.0
     """A forecast run is usable this many hours after its init time. [h]"""
     sounding_tolerance_h: float = 3.0

@@ -7,6 +7,8 @@ every value to SI with :func:`si_scale` / :func:`to_si` (pvlib style: one table,
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from pipeline.constants import G0_M_S2
@@ -180,3 +182,21 @@ def to_si(values, quantity: str, units: object, where: str) -> np.ndarray:
             f"{where}: unknown units {units!r}; expected one of {sorted(UNITS[quantity])}"
         )
     return np.asarray(values, dtype=np.float64) * scale[0] + scale[1]
+
+
+_EPOCH = re.compile(
+    r"^\s*seconds\s+since\s*\(?\s*(\d{4})-(\d{1,2})-(\d{1,2})"
+    r"(?:[ T]+(\d{1,2}):(\d{1,2}):(\d{1,2}(?:\.\d*)?))?\s*\)?\s*$",
+    re.IGNORECASE,
+)
+
+
+def epoch_of(units: str, where: str) -> np.datetime64:
+    """The origin of "seconds since <date>", also in the NOAA/ESRL form "seconds since
+    (1970-1-1 00:00:0.0)" that CF decoding rejects; DataError naming ``where`` otherwise."""
+    hit = _EPOCH.match(str(units))
+    if hit is None:
+        raise DataError(f"{where}: time units {units!r}; expected 'seconds since <date>'")
+    y, mo, d, h, mi, s = (float(g) if g else 0.0 for g in hit.groups())
+    day = np.datetime64(f"{int(y):04d}-{int(mo):02d}-{int(d):02d}", "ns")
+    return day + np.timedelta64(int(round((h * 3600 + mi * 60 + s) * 1e9)), "ns")

@@ -120,7 +120,9 @@ def describe_sounding(path: str | Path) -> str | None:
         t = s.track
         dur = (t.time[-1] - t.time[0]) / np.timedelta64(1, "s")
         lines.append(
-            f"  track: {len(t.time)} GPS fixes over {dur / 60:.0f} min, "
+            f"  track: {len(t.time)} "
+            + ("GPS fixes" if s.positions == "measured" else f"positions ({s.positions})")
+            + f" over {dur / 60:.0f} min, "
             f"path {path_length_m(t.lat, t.lon)[-1] / 1e3:.1f} km"
         )
     else:

@@ -4,6 +4,7 @@
 - :mod:`~pipeline.io.soundings.wyoming`: University of Wyoming TEXT:LIST;
 - :mod:`~pipeline.io.soundings.igra2`: IGRA v2 station files, raw and derived;
 - :mod:`~pipeline.io.soundings.raob`: NOAA/ESRL radiosonde database netCDF (many per file);
+- :mod:`~pipeline.io.soundings.cf`: CF trajectory netCDF, one ascent (what `fetch` writes);
 
 each into the canonical :class:`~pipeline.io.soundings.core.Sounding`. Morani et al. (2009)
 Sec. V.A compare predictions with real soundings flown at launch hour; these readers give
@@ -11,6 +12,7 @@ Sec. V.A compare predictions with real soundings flown at launch hour; these rea
 """
 
 from pipeline.io.soundings.arm import read_arm
+from pipeline.io.soundings.cf import read_cf_trajectory, trajectory_dataset
 from pipeline.io.soundings.core import (
     FORMATS,
     REMOVAL_REASONS,
@@ -20,7 +22,7 @@ from pipeline.io.soundings.core import (
     wind_components,
 )
 from pipeline.io.soundings.detect import detect_format, open_sounding, read_soundings
-from pipeline.io.soundings.geodesy import great_circle_m, path_length_m
+from pipeline.io.soundings.geodesy import great_circle_m, path_length_m, track_from_winds
 from pipeline.io.soundings.igra2 import read_igra2
 from pipeline.io.soundings.raob import read_raob
 from pipeline.io.soundings.wyoming import read_wyoming
@@ -36,9 +38,12 @@ __all__ = [
     "open_sounding",
     "path_length_m",
     "read_arm",
+    "read_cf_trajectory",
     "read_igra2",
     "read_raob",
     "read_soundings",
     "read_wyoming",
+    "track_from_winds",
+    "trajectory_dataset",
     "wind_components",
 ]

@@ -22,7 +22,7 @@ REMOVAL_REASONS = ("missing", "qc_flagged", "dropout", "not_ascending", "descent
 its previous fix (telemetry or GPS dropout); the altitude is not above the highest level so
 far; the row follows the highest level (descent after burst)."""
 
-FORMATS = ("arm", "wyoming", "igra2-raw", "igra2-derived", "raob")
+FORMATS = ("arm", "wyoming", "igra2-raw", "igra2-derived", "raob", "cf-trajectory")
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,9 @@ class Sounding:
     """Rows removed, by reason (every key of :data:`REMOVAL_REASONS`)."""
     filled: int = 0
     """Rows whose pressure or temperature was interpolated in altitude from neighbours."""
+    positions: str = "measured"
+    """How the track's positions were obtained: "measured" (GPS, radar), or reconstructed
+    from the reported winds (CF trajectory files written by `fetch` say how)."""
 
     @property
     def stem(self) -> str:
@@ -189,6 +192,7 @@ def build(
     station_lon,
     flagged=None,
     time0=None,
+    positions: str = "measured",
 ) -> Sounding:
     """Clean ``columns`` and assemble the Sounding (track when ``time_s`` is present)."""
     has_track = "time_s" in columns
@@ -219,6 +223,7 @@ def build(
         n_rows=len(columns["altitude_m"]),
         removed=removed,
         filled=filled,
+        positions=positions,
     )
 
 

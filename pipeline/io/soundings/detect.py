@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.errors import DataError
-from pipeline.io.soundings import arm, raob
+from pipeline.io.soundings import arm, cf, raob
 from pipeline.io.soundings.core import Sounding
 from pipeline.io.soundings.igra2 import read_igra2
 from pipeline.io.soundings.wyoming import read_wyoming
@@ -20,23 +20,26 @@ READERS: dict[str, Callable[[Path], list[Sounding]]] = {
     "igra2-raw": read_igra2,
     "igra2-derived": read_igra2,
     "raob": raob.read_raob,
+    "cf-trajectory": lambda path: [cf.read_cf_trajectory(path)],
 }
 """Format (:data:`~pipeline.io.soundings.core.FORMATS`) -> reader of every sounding in a file."""
 
 KINDS = (
-    "ARM sonde netCDF, NOAA/ESRL RAOB netCDF, University of Wyoming TEXT:LIST, "
-    "or IGRA2 raw/derived text"
+    "ARM sonde netCDF, NOAA/ESRL RAOB netCDF, CF trajectory netCDF (as fetch writes), "
+    "University of Wyoming TEXT:LIST, or IGRA2 raw/derived text"
 )
 """The radiosonde kinds read, for messages."""
 
 
 def netcdf_variables(path: Path) -> set[str] | None:
-    """Variable names of a netCDF-3/4 file, or None if it cannot be opened as one."""
+    """Variable names of a netCDF-3/4 file (and ``featureType=<value>`` of a CF
+    discrete-sampling-geometry file), or None if it cannot be opened as netCDF."""
     import netCDF4
 
     try:
         with netCDF4.Dataset(path) as nc:
-            return set(nc.variables)
+            feature = getattr(nc, "featureType", None)
+            return set(nc.variables) | ({f"featureType={feature}"} if feature else set())
     except OSError:
         return None
 
@@ -55,6 +58,8 @@ def detect_format(path: str | Path) -> str | None:
             return None
         if set(arm.NEEDED) <= names:
             return "arm"
+        if f"featureType={cf.FEATURE_TYPE}" in names and {"ua", "va"} <= names:
+            return "cf-trajectory"
         return "raob" if set(raob.IDENTIFYING) <= names else None
     text = head.decode("utf-8", errors="replace")
     if text.startswith("#") and re.match(r"#\S{11} \d{4} \d\d \d\d", text):

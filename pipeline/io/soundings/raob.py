@@ -18,14 +18,13 @@ adding wind-less rows.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
 
 from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.errors import DataError
-from pipeline.io.conventions import to_si
+from pipeline.io.conventions import epoch_of, to_si
 from pipeline.io.soundings.core import Sounding, build, wind_components
 
 NEEDED = ("staLat", "staLon", "synTime", "prMan", "htMan", "tpMan", "wdMan", "wsMan")
@@ -41,22 +40,6 @@ DEFAULT_UNITS = {"pr": "hPa", "ht": "m", "tp": "K", "wd": "degree", "ws": "m/s"}
 """The archive's documented units, used where a variable has no ``units`` attribute."""
 
 QUANTITY = {"pr": "pressure", "ht": "height", "tp": "temperature", "ws": "wind"}
-
-_EPOCH = re.compile(
-    r"^\s*seconds\s+since\s*\(?\s*(\d{4})-(\d{1,2})-(\d{1,2})"
-    r"(?:[ T]+(\d{1,2}):(\d{1,2}):(\d{1,2}(?:\.\d*)?))?\s*\)?\s*$",
-    re.IGNORECASE,
-)
-
-
-def epoch_of(units: str, where: str) -> np.datetime64:
-    """The origin of "seconds since (1970-1-1 00:00:0.0)" (CF decoding rejects the brackets)."""
-    hit = _EPOCH.match(str(units))
-    if hit is None:
-        raise DataError(f"{where}: time units {units!r}; expected 'seconds since <date>'")
-    y, mo, d, h, mi, s = (float(g) if g else 0.0 for g in hit.groups())
-    day = np.datetime64(f"{int(y):04d}-{int(mo):02d}-{int(d):02d}", "ns")
-    return day + np.timedelta64(int(round((h * 3600 + mi * 60 + s) * 1e9)), "ns")
 
 
 def _values(nc, name: str, path: Path) -> np.ndarray:
