@@ -102,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
                 help="fly this burner schedule (on/off toggles, s) instead of planning",
             )
         if name == "verify-sounding":
-            p.add_argument("--sounding", required=True, help="radiosonde file or glob")
+            p.add_argument("--sounding", help="radiosonde file or glob (default: [data] soundings)")
             p.add_argument(
                 "--wind",
                 choices=("analysis", "forecast", "sounding"),

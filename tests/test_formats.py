@@ -231,7 +231,7 @@ def test_raob_many_soundings_merged_by_height(tmp_path):
 
 
 def test_raob_epoch_units_and_missing_variable(tmp_path):
-    from pipeline.io.soundings.raob import epoch_of
+    from pipeline.io.conventions import epoch_of
 
     assert epoch_of(EPOCH_UNITS, "x") == np.datetime64("1970-01-01", "ns")
     assert epoch_of("seconds since 2000-01-02 03:04:05", "x") == np.datetime64(

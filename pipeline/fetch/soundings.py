@@ -15,13 +15,17 @@ Positions: Wyoming's CSV gives each level's position and time where the sonde me
 station's): the track is reconstructed from the reported winds
 (:func:`pipeline.io.soundings.track_from_winds`) over the elapsed time of each level (IGRA2
 ETIME), or over a nominal 5 m/s ascent where the source has no times; the file says which.
+Soundings without either (IGRA2 levels without ETIME) are listed as missing.
 """
 
 from __future__ import annotations
 
 import datetime as dt
 import fnmatch
+import io
+import re
 import time
+import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -34,7 +38,8 @@ from pipeline.errors import ConfigError, DataError, InputError
 from pipeline.io.atomic import write_netcdf_atomic
 from pipeline.io.conventions import ZERO_CELSIUS_K
 from pipeline.io.manifest import update_manifest
-from pipeline.io.soundings import track_from_winds, trajectory_dataset, wind_components
+from pipeline.io.soundings import Sounding, read_igra2, sounding_dataset, wind_components
+from pipeline.io.soundings.core import build, with_wind_track
 
 NOMINAL_ASCENT_M_S = 5.0
 """Ascent rate assumed where a source gives no elapsed times (a radiosonde's usual). [m s-1]"""
@@ -43,6 +48,10 @@ LICENCES = {
     "igra2": "IGRA v2, NOAA NCEI (public domain); cite doi:10.7289/V5X63K0Q",
     "wyoming": "University of Wyoming, Department of Atmospheric Science, upper-air archive",
 }
+NOMINAL = (
+    f"reconstructed from the reported winds over a nominal {NOMINAL_ASCENT_M_S:g} m/s ascent "
+    "(the source gives no elapsed times)"
+)
 SYNOPTIC_STEP_H = 6
 """Wyoming ascents are asked for at the synoptic hours 00, 06, 12, 18 UTC. [h]"""
 RELEASE_BEFORE_NOMINAL = np.timedelta64(90, "m")
@@ -88,9 +97,8 @@ def launch_times(cfg, days) -> np.ndarray:
             out.append(launch_time(day, cfg.schedule))
         else:
             value = np.datetime64(day, "ns")
-            if value == value.astype("datetime64[D]"):
-                value = launch_time(value.astype(dt.date), cfg.schedule)
-            out.append(value)
+            date = value.astype("datetime64[D]")
+            out.append(launch_time(date.astype(dt.date), cfg.schedule) if value == date else value)
     return np.unique(np.array(out, dtype="datetime64[ns]"))
 
 
@@ -116,178 +124,124 @@ def _pointed(cls, url: str):
 
 
 def _http_status(err: BaseException) -> int | None:
-    """The HTTP status behind a siphon error (it wraps requests' HTTPError), if any."""
-    cause = err.__cause__ or err
-    response = getattr(cause, "response", None)
-    if response is not None:
-        return response.status_code
-    text = str(cause)
-    for code in (404, 400, 403, 410, 500, 502, 503):
-        if f"({code}" in text:
-            return code
-    return None
+    """The HTTP status in a siphon error ("Server Error (404: ...)" from requests' HTTPError)."""
+    hit = re.search(r"Server Error \(\s*(\d{3})", str(err.__cause__ or err))
+    return int(hit.group(1)) if hit else None
 
 
-def _release(nominal: pd.Timestamp, release_s: float) -> np.datetime64:
-    """IGRA2 release time from the nominal hour and RELTIME (seconds of day; NaN = absent)."""
-    nominal = np.datetime64(nominal, "ns")
-    if not np.isfinite(release_s):
-        return nominal
-    rel = nominal.astype("datetime64[D]").astype("datetime64[ns]") + np.timedelta64(
-        int(release_s), "s"
-    )
-    return rel - np.timedelta64(1, "D") if rel - nominal > np.timedelta64(12, "h") else rel
-
-
-def igra2_ascents(cfg, station: str, first: np.datetime64, last: np.datetime64) -> list[dict]:
-    """The IGRA2 ascents of ``station`` released in [first, last], through siphon's
-    IGRAUpperAir (one download of the station's period-of-record file)."""
+def igra2_soundings(cfg, station: str) -> list[Sounding]:
+    """Every ascent of the IGRA2 station file of ``station`` (data/data-por/<id>-data.txt.zip,
+    one download through siphon's IGRAUpperAir endpoint), read by
+    :func:`pipeline.io.soundings.read_igra2`: siphon's own parser turns RELTIME 0515 into
+    00:51 (it zero-fills HHMM to five digits), so only its transport is used."""
     from siphon.simplewebservice.igra2 import IGRAUpperAir
 
-    url = cfg.fetch.igra2_url
-    endpoint = _pointed(IGRAUpperAir, url)
-    begin, end = (pd.Timestamp(t).to_pydatetime() for t in (first, last))
+    url = cfg.fetch.igra2_url.rstrip("/")
+    name = f"data/data-por/{station}-data.txt.zip"
     try:
-        body, header = endpoint.request_data([begin, end], station)
-    except ValueError as err:
-        if "No dates match" in str(err):
-            return []
+        content = _pointed(IGRAUpperAir, url)().get_path(name).content
+    except OSError as err:  # requests' errors (HTTPError, ConnectionError, Timeout) are OSError
         status = _http_status(err)
-        if status in (404, 400, 410):
+        if status in (400, 404, 410):
             raise InputError(
-                f"[fetch] station {station!r}: no IGRA2 station file "
-                f"{url.rstrip('/')}/data/data-por/{station}-data.txt.zip (HTTP {status}); "
-                "expected an IGRA2 id such as ITM00016560 (igra2-station-list.txt)"
+                f"[fetch] station {station!r}: no IGRA2 station file {url}/{name} (HTTP "
+                f"{status}); expected an IGRA2 id such as ITM00016560 (igra2-station-list.txt)"
             ) from None
-        raise DataError(f"IGRA2 {url}: {err} ({type(err.__cause__).__name__})") from None
-    except OSError as err:  # connection refused, DNS, timeouts (requests' errors)
-        raise DataError(f"IGRA2 {url}: cannot reach the service ({err})") from None
-    ascents = []
-    for _, head in header.iterrows():
-        levels = body[body["date"] == head["date"]]
-        height = levels["height"].to_numpy(float)
-        height[height <= -8888] = np.nan
-        u, v = wind_components(levels["direction"].to_numpy(float), levels["speed"].to_numpy(float))
-        ascents.append(
-            {
-                "release": _release(head["date"], float(head["release_time"])),
-                "lat": float(head["latitude"]),
-                "lon": float(head["longitude"]),
-                "altitude_m": geometric_altitude_m(height),
-                "pressure_pa": levels["pressure"].to_numpy(float) * 100.0,
-                "temperature_k": levels["temperature"].to_numpy(float) + ZERO_CELSIUS_K,
-                "u": u,
-                "v": v,
-                "elapsed_s": levels["etime"].to_numpy(float),
-                "source_url": f"{url.rstrip('/')}/data/data-por/{station}-data.txt.zip",
-            }
-        )
-    return ascents
+        raise DataError(f"IGRA2 {url}/{name}: {' '.join(str(err).split())}") from None
+    try:
+        with zipfile.ZipFile(io.BytesIO(content)) as zf:
+            text = zf.read(zf.infolist()[0]).decode("utf-8", errors="replace")
+    except (zipfile.BadZipFile, IndexError) as err:
+        raise DataError(f"IGRA2 {url}/{name}: not a zipped station file ({err})") from None
+    return read_igra2(Path(name), text=text)
 
 
-def wyoming_ascent(cfg, station: str, when: np.datetime64) -> dict | None:
+def wyoming_sounding(cfg, station: str, when: np.datetime64) -> Sounding | None:
     """The Wyoming ascent of ``station`` at ``when`` through siphon's WyomingUpperAir (its
-    TEXT:CSV); None if the service has none then (HTTP 404)."""
+    TEXT:CSV); None if the service has none then (HTTP 404). Levels with their own positions
+    and times (BUFR-era) keep them; otherwise the track is reconstructed from the winds over
+    a nominal :data:`NOMINAL_ASCENT_M_S` ascent."""
     from siphon.simplewebservice.wyoming import WyomingUpperAir
 
-    url = cfg.fetch.wyoming_url
+    url = cfg.fetch.wyoming_url.rstrip("/")
     endpoint = _pointed(WyomingUpperAir, url)
     try:
         df = endpoint.request_data(pd.Timestamp(when).to_pydatetime(), station)
     except ValueError as err:
         if _http_status(err) == 404:
             return None
-        raise DataError(f"Wyoming {url}: {err.__cause__ or err}") from None
+        raise DataError(f"Wyoming {url}: {' '.join(str(err.__cause__ or err).split())}") from None
     except OSError as err:
         raise DataError(f"Wyoming {url}: cannot reach the service ({err})") from None
     u, v = wind_components(df["direction"].to_numpy(float), df["speed"].to_numpy(float))
     times = df["time"].to_numpy("datetime64[ns]")
     lat, lon = df["latitude"].to_numpy(float), df["longitude"].to_numpy(float)
-    measured = np.nanmax(np.abs(np.diff(lat)), initial=0.0) > 0 and np.any(np.diff(times))
-    stamp = pd.Timestamp(when).strftime("%Y-%m-%d %H:%M:%S")
-    return {
-        "release": times[0],
-        "lat": float(lat[0]),
-        "lon": float(lon[0]),
+    columns = {
         "altitude_m": geometric_altitude_m(df["height"].to_numpy(float)),
         "pressure_pa": df["pressure"].to_numpy(float) * 100.0,
         "temperature_k": df["temperature"].to_numpy(float) + ZERO_CELSIUS_K,
         "u": u,
         "v": v,
-        "elapsed_s": (times - times[0]) / np.timedelta64(1, "s") if measured else None,
-        "track_lat": lat if measured else None,
-        "track_lon": lon if measured else None,
-        "source_url": f"{url.rstrip('/')}/sounding?type=TEXT:CSV&datetime={stamp}&id={station}",
     }
+    moved = bool(np.any(np.diff(lat) != 0) or np.any(np.diff(lon) != 0))
+    measured = moved and bool(np.any(np.diff(times)))
+    if measured:
+        columns |= {"time_s": (times - times[0]) / np.timedelta64(1, "s"), "lat": lat, "lon": lon}
+    stamp = pd.Timestamp(when).strftime("%Y-%m-%d %H:%M:%S")
+    s = build(
+        Path(f"sounding?type=TEXT:CSV&datetime={stamp}&id={station}"),
+        "wyoming",
+        columns,
+        station=station,
+        launch_time=times[0],
+        station_lat=float(lat[0]),
+        station_lon=float(lon[0]),
+        time0=times[0],
+    )
+    if measured:
+        return s
+    nominal = (columns["altitude_m"] - np.nanmin(columns["altitude_m"])) / NOMINAL_ASCENT_M_S
+    return with_wind_track(s, columns["altitude_m"], nominal, NOMINAL)
 
 
-# ----------------------------------------------------------------------------- writing
-
-
-def ascent_dataset(ascent: dict, station: str, source: str):
-    """The CF trajectory dataset of one fetched ascent (levels with a height and a wind,
-    bottom to top); its positions measured or reconstructed from the winds."""
-    z = ascent["altitude_m"]
-    keep = np.isfinite(z) & np.isfinite(ascent["u"]) & np.isfinite(ascent["v"])
-    order = np.flatnonzero(keep)[np.argsort(z[keep], kind="stable")]
-    col = {k: np.asarray(ascent[k], dtype=float)[order] for k in ("altitude_m", "pressure_pa")}
-    col |= {k: np.asarray(ascent[k], dtype=float)[order] for k in ("temperature_k", "u", "v")}
-    if len(order) < 2:
-        raise DataError(f"{station} ascent {ascent['release']}: fewer than 2 levels with winds")
-    elapsed = None if ascent.get("elapsed_s") is None else np.asarray(ascent["elapsed_s"])[order]
-    if ascent.get("track_lat") is not None:
-        lat, lon = (np.asarray(ascent[k])[order] for k in ("track_lat", "track_lon"))
-        positions = "measured"
-    else:
-        known = None if elapsed is None else np.isfinite(elapsed)
-        if known is not None and known.sum() >= 2:
-            elapsed = np.interp(col["altitude_m"], col["altitude_m"][known], elapsed[known])
-            positions = "reconstructed from the reported winds over the elapsed times"
-        else:
-            elapsed = (col["altitude_m"] - col["altitude_m"][0]) / NOMINAL_ASCENT_M_S
-            positions = (
-                f"reconstructed from the reported winds over a nominal "
-                f"{NOMINAL_ASCENT_M_S:g} m/s ascent (the source gives no elapsed times)"
-            )
-        lat, lon = track_from_winds(elapsed, col["u"], col["v"], ascent["lat"], ascent["lon"])
-    if elapsed is None:
-        elapsed = (col["altitude_m"] - col["altitude_m"][0]) / NOMINAL_ASCENT_M_S
-    time_ns = ascent["release"] + (np.asarray(elapsed) * 1e9).astype("timedelta64[ns]")
-    attrs = {
-        "title": f"radiosonde ascent of station {station}",
-        "station": station,
-        "positions": positions,
-        "source": source,
-        "source_url": ascent["source_url"],
-        "licence": LICENCES[source],
-        "retrieved": pd.Timestamp.now("UTC").strftime("%Y-%m-%dT%H:%M:%SZ"),
-    }
-    return trajectory_dataset({"time": time_ns, "lat": lat, "lon": lon} | col, attrs)
-
-
-def _nearest(ascents: list[dict], launch: np.datetime64, tolerance: np.timedelta64):
-    gaps = [abs(a["release"] - launch) for a in ascents]
+def _nearest(soundings: list[Sounding], launch: np.datetime64, tolerance: np.timedelta64):
+    """The sounding released nearest ``launch``, if within ``tolerance``; else None."""
+    timed = [s for s in soundings if s.launch_time is not None]
+    gaps = [abs(s.launch_time - launch) for s in timed]
     if not gaps or min(gaps) > tolerance:
         return None
-    return ascents[int(np.argmin(gaps))]
+    return timed[int(np.argmin(gaps))]
 
 
 def _wyoming_day(cfg, station: str, launch: np.datetime64, tolerance: np.timedelta64):
-    """The Wyoming ascent nearest ``launch`` within ``tolerance``: the synoptic hours in the
-    window, nearest first; (ascent or None, number of requests answered "no data")."""
+    """The Wyoming ascent nearest ``launch`` within ``tolerance``: the synoptic hours of the
+    window asked nearest first; (sounding or None, number of requests answered "no data")."""
     step = np.timedelta64(SYNOPTIC_STEP_H, "h")
     day = launch.astype("datetime64[D]").astype("datetime64[ns]")
     hours = day + step * np.arange(-4, 9)
     hours = hours[np.abs(hours - launch) <= tolerance + RELEASE_BEFORE_NOMINAL]
     none = 0
     for when in sorted(hours, key=lambda h: abs(h - launch)):
-        ascent = wyoming_ascent(cfg, station, when)
-        if ascent is None:
+        s = wyoming_sounding(cfg, station, when)
+        if s is None:
             none += 1
-            continue
-        if abs(ascent["release"] - launch) <= tolerance:
-            return ascent, none
+        elif abs(s.launch_time - launch) <= tolerance:
+            return s, none
     return None, none
+
+
+def sounding_attrs(s: Sounding, source: str, cfg) -> dict:
+    """Global attributes of a fetched ascent's file (DESIGN 4.5: source URL, licence, time)."""
+    root = cfg.fetch.igra2_url if source == "igra2" else cfg.fetch.wyoming_url
+    return {
+        "title": f"radiosonde ascent of station {s.station}",
+        "station": s.station,
+        "positions": s.positions,
+        "source": source,
+        "source_url": f"{root.rstrip('/')}/{s.path}",
+        "licence": LICENCES[source],
+        "retrieved": pd.Timestamp.now("UTC").strftime("%Y-%m-%dT%H:%M:%SZ"),
+    }
 
 
 # ----------------------------------------------------------------------------- command
@@ -323,13 +277,13 @@ def run(cfg, rep, *, days=None, dry_run: bool = False, jobs: int = 4) -> list[Pa
     )
     if dry_run or not todo:
         return []
-    found: dict[np.datetime64, dict] = {}
+    found: dict[np.datetime64, Sounding] = {}
     if source == "igra2":
-        ascents = igra2_ascents(cfg, station, todo[0] - tolerance, todo[-1] + tolerance)
+        ascents = igra2_soundings(cfg, station)
         for launch in todo:
-            ascent = _nearest(ascents, launch, tolerance)
-            if ascent is not None:
-                found[launch] = ascent
+            s = _nearest(ascents, launch, tolerance)
+            if s is not None:
+                found[launch] = s
     else:
         with ThreadPoolExecutor(max_workers=max(1, int(jobs))) as pool:
             answers = list(pool.map(lambda t: _wyoming_day(cfg, station, t, tolerance), todo))
@@ -347,11 +301,12 @@ def run(cfg, rep, *, days=None, dry_run: bool = False, jobs: int = 4) -> list[Pa
         if launch not in found:
             missing[day] = f"no ascent within {cfg.fetch.sounding_tolerance_h:g} h of the launch"
             continue
-        try:
-            ds = ascent_dataset(found[launch], station, source)
-        except DataError as err:
-            missing[day] = str(err)
+        s = found[launch]
+        if s.track is None:
+            missing[day] = f"the {s.format} ascent of {np.datetime_as_string(s.launch_time, 'm')} "
+            missing[day] += "has no elapsed times to place its levels"
             continue
+        ds = sounding_dataset(s, sounding_attrs(s, source, cfg))
         path = write_netcdf_atomic(ds, target_path(folder, station, launch))
         rep.wrote(path)
         written.append(path)

@@ -524,8 +524,12 @@ def run(cfg, rep, sounding=None, wind: str = "forecast", lead: int | None = None
     from pipeline.recording.sounding import record_verification
 
     t_start = time.monotonic()
+    if sounding is None and cfg.data.soundings:
+        sounding = str(cfg.resolve(cfg.data.soundings))  # where fetch writes them
     if sounding is None:
-        raise InputError("verify-sounding: --sounding FILE_OR_GLOB is required")
+        raise InputError(
+            "verify-sounding: --sounding FILE_OR_GLOB is required (or [data] soundings)"
+        )
     if wind not in WIND_SOURCES:
         raise InputError(f"verify-sounding: --wind {wind!r}: expected one of {WIND_SOURCES}")
     if lead is not None and wind != "forecast":

@@ -12,7 +12,7 @@ Sec. V.A compare predictions with real soundings flown at launch hour; these rea
 """
 
 from pipeline.io.soundings.arm import read_arm
-from pipeline.io.soundings.cf import read_cf_trajectory, trajectory_dataset
+from pipeline.io.soundings.cf import read_cf_trajectory, sounding_dataset
 from pipeline.io.soundings.core import (
     FORMATS,
     REMOVAL_REASONS,
@@ -44,6 +44,6 @@ __all__ = [
     "read_soundings",
     "read_wyoming",
     "track_from_winds",
-    "trajectory_dataset",
+    "sounding_dataset",
     "wind_components",
 ]

@@ -34,19 +34,32 @@ VARIABLES = {
 """Column -> (netCDF name, CF standard name, quantity of pipeline.io.conventions, attributes)."""
 
 
-def trajectory_dataset(columns: dict[str, np.ndarray], attrs: dict) -> xr.Dataset:
-    """The CF trajectory dataset of one ascent; ``columns`` as :data:`VARIABLES` (``time``
-    datetime64, the others SI floats); ``attrs`` the global attributes (station, positions,
-    source_url, ...)."""
-    seconds = (np.asarray(columns["time"], "datetime64[ns]") - np.datetime64(0, "ns")) / (
-        np.timedelta64(1, "s")
-    )
-    data = {}
-    for name, (ncname, standard_name, _, var_attrs) in VARIABLES.items():
-        values = seconds if name == "time" else np.asarray(columns[name], dtype=np.float64)
-        data[ncname] = ("obs", values, {"standard_name": standard_name, **var_attrs})
+def sounding_dataset(sounding: Sounding, attrs: dict) -> xr.Dataset:
+    """The CF trajectory dataset of one ascent with a track (its rows are the profile's);
+    ``attrs`` the global attributes (station, positions, source_url, licence, ...)."""
+    tr, p = sounding.track, sounding.profile
+    if tr is None or len(tr.time) != len(p.altitude_m):
+        raise ValueError("sounding_dataset needs a track with one position per profile level")
+    columns = {
+        "time": (tr.time - np.datetime64(0, "ns")) / np.timedelta64(1, "s"),
+        "lat": tr.lat,
+        "lon": tr.lon,
+        "altitude_m": p.altitude_m,
+        "pressure_pa": p.pressure_pa,
+        "temperature_k": p.temperature_k,
+        "u": p.u,
+        "v": p.v,
+    }
+    data = {
+        ncname: ("obs", np.asarray(columns[name], np.float64), {"standard_name": sn, **extra})
+        for name, (ncname, sn, _, extra) in VARIABLES.items()
+    }
     ds = xr.Dataset(data)
-    ds["trajectory"] = ((), str(attrs.get("station", "")), {"cf_role": "trajectory_id"})
+    ds["trajectory"] = (
+        (),
+        str(attrs.get("station", sounding.station)),
+        {"cf_role": "trajectory_id"},
+    )
     ds.attrs = {"Conventions": "CF-1.8", "featureType": FEATURE_TYPE, **attrs}
     for name in ds.variables:
         ds[name].encoding["_FillValue"] = None

@@ -10,12 +10,13 @@ v = -s cos(d) (WMO No. 8), so a wind from 270 deg has u > 0.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from pipeline.errors import DataError
+from pipeline.io.soundings.geodesy import track_from_winds
 
 REMOVAL_REASONS = ("missing", "qc_flagged", "dropout", "not_ascending", "descent")
 """Why rows are removed: a needed value is absent; a QC flag marks it bad; the sonde repeats
@@ -232,3 +233,22 @@ def read_text(path: Path) -> str:
         return path.read_text(encoding="utf-8", errors="replace")
     except OSError as err:
         raise DataError(f"{path}: cannot read ({err.strerror or err})") from None
+
+
+def with_wind_track(sounding: Sounding, altitude_m, elapsed_s, positions: str) -> Sounding:
+    """``sounding`` with a track reconstructed from its own winds
+    (:func:`~pipeline.io.soundings.geodesy.track_from_winds`) from the station at the launch
+    time, each level reached at the elapsed time interpolated in altitude from
+    (``altitude_m``, ``elapsed_s``) [m, s]; unchanged where the file gives no station
+    position, no launch time or fewer than two elapsed times. ``positions`` says how."""
+    z, t = np.asarray(altitude_m, dtype=np.float64), np.asarray(elapsed_s, dtype=np.float64)
+    ok = np.isfinite(z) & np.isfinite(t)
+    if ok.sum() < 2 or None in (sounding.launch_time, sounding.station_lat, sounding.station_lon):
+        return sounding
+    p = sounding.profile
+    order = np.argsort(z[ok])
+    at = np.maximum.accumulate(np.interp(p.altitude_m, z[ok][order], t[ok][order]))
+    lat, lon = track_from_winds(at, p.u, p.v, sounding.station_lat, sounding.station_lon)
+    time = sounding.launch_time + np.round(at * 1e9).astype("timedelta64[ns]")
+    track = Track(time=time, lat=lat, lon=lon, altitude_m=p.altitude_m)
+    return replace(sounding, track=track, positions=positions)

@@ -10,7 +10,10 @@ import numpy as np
 from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.errors import DataError
 from pipeline.io.conventions import ZERO_CELSIUS_K
-from pipeline.io.soundings.core import Sounding, build, read_text, wind_components
+from pipeline.io.soundings.core import Sounding, build, read_text, wind_components, with_wind_track
+
+ELAPSED = "reconstructed from the reported winds over the elapsed times (IGRA2 ETIME)"
+"""How the positions of an IGRA2 raw sounding are obtained (it reports none)."""
 
 # IGRA v2 format descriptions (NCEI, igra2-data-format.txt and igra2-derived-format.txt),
 # 1-based inclusive columns converted to Python slices.
@@ -87,15 +90,18 @@ def _igra_values(path: Path, data: list[str], spec: dict[str, tuple[int, int]], 
     return out, qc
 
 
-def read_igra2(path: str | Path) -> list[Sounding]:
-    """Every sounding of an IGRA2 station file, raw (``-data.txt``) or derived (``-drvd.txt``).
+def read_igra2(path: str | Path, text: str | None = None) -> list[Sounding]:
+    """Every sounding of an IGRA2 station file, raw (``-data.txt``) or derived (``-drvd.txt``)
+    (``text``: its content, already read, e.g. from NCEI's zip; ``path`` then names it).
 
     Raw: PRESS [Pa], GPH [m], TEMP [C x 10], WDIR [deg], WSPD [m s-1 x 10]; derived: PRESS
     [Pa], reported/calculated GPH [m], TEMP [K x 10], UWND, VWND [m s-1 x 10]. -9999 is
-    missing; -8888 (raw) marks a value removed by IGRA's quality control.
+    missing; -8888 (raw) marks a value removed by IGRA's quality control. A raw sounding with
+    elapsed times (ETIME) and a station position gets a track reconstructed from its winds.
     """
     path = Path(path)
-    blocks = _igra_block(path, read_text(path).replace("\r", "").split("\n"))
+    text = read_text(path) if text is None else text
+    blocks = _igra_block(path, text.replace("\r", "").split("\n"))
     if not blocks:
         raise DataError(f"{path}: no IGRA2 header line (starting with '#')")
     soundings = []
@@ -152,16 +158,19 @@ def read_igra2(path: str | Path) -> list[Sounding]:
             lat = head["lat"] / 1e4 if head["lat"] is not None else None
             lon = head["lon"] / 1e4 if head["lon"] is not None else None
         fmt = "igra2-derived" if derived else "igra2-raw"
-        soundings.append(
-            build(
-                path,
-                fmt,
-                columns,
-                station=station,
-                launch_time=launch,
-                station_lat=lat,
-                station_lon=lon,
-                flagged=flagged,
-            )
+        sounding = build(
+            path,
+            fmt,
+            columns,
+            station=station,
+            launch_time=launch,
+            station_lat=lat,
+            station_lon=lon,
+            flagged=flagged,
         )
+        if not derived:  # ETIME is MMMSS: minutes and seconds since release
+            etime = cols["etime"]
+            elapsed = etime // 100 * 60 + etime % 100
+            sounding = with_wind_track(sounding, columns["altitude_m"], elapsed, ELAPSED)
+        soundings.append(sounding)
     return soundings

@@ -1,0 +1,232 @@
+"""`fetch --what soundings` (pipeline.fetch.soundings) through siphon against a local HTTP
+server on 127.0.0.1 that serves the services' real response formats, written here: IGRA2 v2
+zipped station files at data/data-por/<id>-data.txt.zip (NCEI's layout and fixed-width
+format) and the University of Wyoming service's TEXT:CSV (the header and 404 text siphon's own
+recorded responses show)."""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import threading
+import zipfile
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from pathlib import Path
+from urllib.parse import parse_qs, urlparse
+
+import numpy as np
+import pytest
+
+from pipeline.config import load_config
+from pipeline.constants import R_EARTH_M
+from pipeline.errors import ConfigError, InputError
+from pipeline.io.soundings import read_soundings
+from pipeline.report import Reporter
+from tests.conftest import write_config
+from tests.test_soundings import _igra_raw_header, _igra_raw_level
+
+pytest.importorskip("siphon")
+from pipeline.fetch import soundings as fetch_soundings  # noqa: E402
+
+IGRA_ID = "ITM00016546"
+WMO = "16546"
+LAT, LON = 39.93, 9.70
+WYOMING_HEADER = (
+    "time,longitude,latitude,pressure_hPa,geopotential height_m,temperature_C,dew point "
+    "temperature_C,ice point temperature_C,relative humidity_%,humidity wrt ice_%,mixing "
+    "ratio_g/kg,wind direction_degree,wind speed_m/s"
+)
+
+
+def _igra_sounding(day: int, hour: int, rel: int) -> list[str]:
+    """A 2005-01-<day> ascent: a uniform 10 m/s wind from the west (u = +10), ETIME given."""
+    levels = [
+        _igra_raw_level(0, 101300, 10, 120, 270, 100, lt="21"),
+        _igra_raw_level(200, 85000, 1460, 40, 270, 100, lt="10"),  # 2 min 00 s
+        _igra_raw_level(1000, 50000, 5570, -210, 270, 100, lt="10"),  # 10 min
+        _igra_raw_level(3000, 20000, 11800, -560, 270, 100, lt="10"),  # 30 min
+    ]
+    return [_igra_raw_header(IGRA_ID, 2005, 1, day, hour, rel, len(levels), 399300, 97000), *levels]
+
+
+def igra_zip() -> bytes:
+    """The station's period-of-record file, zipped as NCEI serves it."""
+    lines = _igra_sounding(2, 6, 515) + _igra_sounding(3, 12, 1115) + _igra_sounding(4, 6, 9999)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr(f"{IGRA_ID}-data.txt", "\n".join(lines) + "\n")
+    return buf.getvalue()
+
+
+def wyoming_csv(release: str, moving: bool) -> str:
+    """A TEXT:CSV answer: per level time, longitude, latitude (moving: the sonde's own,
+    BUFR-era; else the station's), then the thermodynamic and wind columns."""
+    t0 = np.datetime64(release)
+    rows = []
+    for k, (p, z, t) in enumerate([(1013.0, 10, 12.0), (850.0, 1460, 4.0), (500.0, 5570, -21.0)]):
+        dt_s = 300 * k
+        lon = LON + (
+            np.rad2deg(8.0 * dt_s / (R_EARTH_M * np.cos(np.deg2rad(LAT)))) if moving else 0
+        )
+        when = str(t0 + np.timedelta64(dt_s if moving else 0, "s")).replace("T", " ")
+        rows.append(
+            f"{when},{lon:.4f},{LAT:.4f},{p:6.1f},{z:5d},{t:5.1f},{t - 5:5.1f},{t - 5:5.1f},"
+            f" 70, 70, 5.00,270, 8.0"
+        )
+    return WYOMING_HEADER + "\n" + "\n".join(rows) + "\n"
+
+
+WYOMING = {
+    ("2005-01-02 06:00:00", WMO): wyoming_csv("2005-01-02T05:10:00", moving=True),
+    ("2005-01-04 06:00:00", WMO): wyoming_csv("2005-01-04T05:20:00", moving=False),
+}
+
+
+class _Handler(BaseHTTPRequestHandler):
+    requests: list[str] = []
+
+    def do_GET(self):  # noqa: N802 (http.server's name)
+        type(self).requests.append(self.path)
+        url = urlparse(self.path)
+        if url.path == f"/igra/data/data-por/{IGRA_ID}-data.txt.zip":
+            return self._send(200, igra_zip(), "application/zip")
+        if url.path == "/wsgi/sounding":
+            q = {k: v[0] for k, v in parse_qs(url.query).items()}
+            body = WYOMING.get((q.get("datetime"), q.get("id")))
+            if q.get("type") == "TEXT:CSV" and body is not None:
+                return self._send(200, body.encode(), "text/csv")
+            text = f"Unable to retrieve the data for {q.get('id')} at {q.get('datetime')}.\n"
+            return self._send(404, text.encode(), "text/plain; charset=UTF-8")
+        return self._send(404, b"Not Found", "text/plain")
+
+    def _send(self, status: int, body: bytes, ctype: str):
+        self.send_response(status)
+        self.send_header("Content-Type", ctype)
+        self.send_header("Content-Length", str(len(body)))
+        self.end_headers()
+        self.wfile.write(body)
+
+    def log_message(self, *args):
+        pass
+
+
+@pytest.fixture
+def server():
+    """The two services on a free port of 127.0.0.1, stopped after the test."""
+    _Handler.requests = []
+    httpd = ThreadingHTTPServer(("127.0.0.1", 0), _Handler)
+    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread.start()
+    yield f"http://127.0.0.1:{httpd.server_address[1]}"
+    httpd.shutdown()
+    httpd.server_close()
+    thread.join()
+
+
+def _cfg(tmp_path: Path, base: str, source: str, station: str):
+    path = write_config(
+        tmp_path / "c.toml",
+        data={"soundings": "soundings/*.nc"},
+        fetch={
+            "soundings": source,
+            "station": station,
+            "igra2_url": f"{base}/igra",
+            "wyoming_url": f"{base}/wsgi",
+            "sounding_tolerance_h": 3.0,
+        },
+    )
+    return load_config(path)
+
+
+DAYS = [np.datetime64(f"2005-01-0{d}") for d in (2, 3, 4)]
+
+
+def _rep():
+    return Reporter(0, stream=io.StringIO())
+
+
+def test_igra2_nearest_ascent_per_day_and_missing_days(tmp_path, server):
+    cfg = _cfg(tmp_path, server, "igra2", IGRA_ID)
+    rep = _rep()
+    written = fetch_soundings.run(cfg, rep, days=DAYS, dry_run=False, jobs=2)
+    folder = tmp_path / "soundings"
+    assert written == [folder / f"{IGRA_ID}_20050102.nc", folder / f"{IGRA_ID}_20050104.nc"]
+    # 2005-01-03: the only ascent was released 11:15, 5.25 h from the 06 UTC launch
+    assert "2005-01-03 (no ascent within 3 h of the launch)" in rep.stream.getvalue()
+    assert _Handler.requests == [f"/igra/data/data-por/{IGRA_ID}-data.txt.zip"]
+    (s,) = read_soundings(written[0])
+    assert s.format == "cf-trajectory" and s.station == IGRA_ID
+    assert s.launch_time == np.datetime64("2005-01-02T05:15", "ns")  # RELTIME 0515
+    assert s.positions.startswith("reconstructed from the reported winds over the elapsed")
+    tr = s.track
+    # ETIME 30 min 00 s at the top; u = +10 m/s: east by 18 km, no north
+    assert (tr.time[-1] - tr.time[0]) / np.timedelta64(1, "s") == 1800.0
+    east_m = np.deg2rad(tr.lon[-1] - 9.70) * R_EARTH_M * np.cos(np.deg2rad(39.93))
+    assert east_m == pytest.approx(18_000.0, rel=1e-4) and tr.lat[-1] == pytest.approx(39.93)
+    np.testing.assert_allclose(s.profile.u, 10.0, atol=1e-9)
+    (s4,) = read_soundings(written[1])
+    assert s4.launch_time == np.datetime64("2005-01-04T06:00", "ns")  # RELTIME 9999: nominal
+    # idempotent: present days are neither fetched nor requested again
+    _Handler.requests.clear()
+    assert fetch_soundings.run(cfg, _rep(), days=DAYS[:1] + DAYS[2:], dry_run=False, jobs=1) == []
+    assert _Handler.requests == []
+
+
+def test_igra2_unknown_station_is_one_line(tmp_path, server):
+    cfg = _cfg(tmp_path, server, "igra2", "XXM00000000")
+    with pytest.raises(InputError, match=r"station 'XXM00000000': no IGRA2 station file .*404"):
+        fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=False, jobs=1)
+    assert not (tmp_path / "soundings").exists()
+
+
+def test_wyoming_measured_and_reconstructed_positions(tmp_path, server):
+    cfg = _cfg(tmp_path, server, "wyoming", WMO)
+    rep = _rep()
+    written = fetch_soundings.run(cfg, rep, days=DAYS, dry_run=False, jobs=2)
+    assert [p.name for p in written] == [f"{WMO}_20050102.nc", f"{WMO}_20050104.nc"]
+    assert "2005-01-03" in rep.stream.getvalue()
+    asked = [parse_qs(urlparse(r).query)["datetime"][0] for r in _Handler.requests]
+    assert "2005-01-03 06:00:00" in asked and all(a[11:13] in ("06", "00", "12") for a in asked)
+    (moving,) = read_soundings(written[0])
+    assert moving.positions == "measured"
+    assert moving.launch_time == np.datetime64("2005-01-02T05:10", "ns")
+    east_m = np.deg2rad(moving.track.lon[-1] - LON) * R_EARTH_M * np.cos(np.deg2rad(LAT))
+    assert east_m == pytest.approx(8.0 * 600.0, abs=10.0)  # the CSV's 4-decimal longitudes
+    (still,) = read_soundings(written[1])
+    assert "nominal 5 m/s ascent" in still.positions
+    # from the west at 8 m/s over (z_top - z_0) / 5 m/s
+    t_top = (still.track.altitude_m[-1] - still.track.altitude_m[0]) / 5.0
+    east_m = np.deg2rad(still.track.lon[-1] - LON) * R_EARTH_M * np.cos(np.deg2rad(LAT))
+    assert east_m == pytest.approx(8.0 * t_top, rel=1e-6)
+
+
+def test_wyoming_unknown_station_and_dry_run(tmp_path, server):
+    cfg = _cfg(tmp_path, server, "wyoming", "99999")
+    with pytest.raises(InputError, match=r"station '99999': the Wyoming service .* no ascent"):
+        fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=False, jobs=2)
+    _Handler.requests.clear()
+    rep = _rep()
+    assert fetch_soundings.run(cfg, rep, days=DAYS, dry_run=True, jobs=2) == []
+    assert _Handler.requests == [] and "3 days, 0 present, 3 to fetch" in rep.stream.getvalue()
+
+
+def test_fetched_soundings_are_verified(tmp_path, server):
+    """verify-sounding reads what fetch wrote, from [data] soundings when no --sounding is
+    given; the sonde's own winds along its reconstructed track reproduce it."""
+    from pipeline.stages import verify_sounding as vs
+
+    cfg = _cfg(tmp_path, server, "igra2", IGRA_ID)
+    fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=False, jobs=1)
+    written = vs.run(cfg.with_out(tmp_path / "out"), _rep(), wind="sounding")
+    assert tmp_path / "out" / "verify" / f"{IGRA_ID}_20050102.csv" in written
+    assert tmp_path / "out" / "verify" / "summary.csv" in written
+
+
+def test_data_soundings_key(tmp_path):
+    cfg = load_config(write_config(tmp_path / "c.toml"))
+    assert cfg.data.soundings == ""
+    with pytest.raises(ConfigError, match=r"\[data\] soundings: empty"):
+        fetch_soundings.sounding_folder(cfg)
+    bad = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, soundings="s/*.txt"))
+    with pytest.raises(ConfigError, match="would not match the files fetch writes"):
+        fetch_soundings.sounding_folder(bad)
