@@ -255,6 +255,13 @@ def run(cfg, rep, *, days=None, dry_run: bool = False, jobs: int = 4) -> list[Pa
     if source == "none":
         rep.info("fetch: [fetch] soundings = none: no soundings fetched")
         return []
+    try:
+        import siphon  # noqa: F401
+    except ImportError:
+        raise DataError(
+            "fetch soundings needs siphon: install the `soundings` extra "
+            "(pip install 'balloon-pipeline[soundings]')"
+        ) from None
     if not station:
         raise ConfigError(
             f"{cfg.path}: [fetch] station: empty; expected the radiosonde station "

@@ -18,7 +18,6 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from pipeline.errors import DataError
 from pipeline.stats.calibration import CALIBRATION_LEVELS
 
 SEASON_LEVELS = CALIBRATION_LEVELS
@@ -136,9 +135,3 @@ def format_table(summary: pd.DataFrame, altitudes_m=SUMMARY_ALTITUDES_M) -> str:
             f"{r['dx_north_bias_m'] / 1e3:>5.1f}/{r['dx_north_std_m'] / 1e3:<6.1f} {cover}"
         )
     return "\n".join(lines)
-
-
-def check_sources(summary: pd.DataFrame) -> None:
-    """DataError if no source verified any ascent (nothing to summarise)."""
-    if summary.empty or summary["n"].sum() == 0:
-        raise DataError("verify-sounding: the season summary has no verified altitude")
