@@ -10,7 +10,7 @@ import numpy as np
 
 from pipeline.errors import DataError
 from pipeline.io.conventions import to_si
-from pipeline.io.soundings.core import Sounding, build
+from pipeline.io.soundings.core import Sounding, build, open_netcdf
 
 NEEDED = ("base_time", "time_offset", "u_wind", "v_wind")
 """Variables that mark a file as an ARM sonde file (detection)."""
@@ -44,21 +44,8 @@ def _arm_bad_mask(qc) -> np.ndarray:
 def read_arm(path: str | Path) -> Sounding:
     """An ARM sonde file (``*sondewnpn*.cdf``): time = base_time + time_offset, GPS lat/lon/alt,
     pres, tdry, u_wind, v_wind; rows with a "Bad" qc_ bit or a missing value are removed."""
-    import netCDF4
-
     path = Path(path)
-    try:
-        nc = netCDF4.Dataset(path)
-    except OSError as err:
-        raise DataError(f"{path}: cannot read as netCDF ({err})") from None
-    with nc:
-        nc.set_auto_mask(True)
-        absent = [name for name in _ARM_NEEDED if name not in nc.variables]
-        if absent:
-            raise DataError(
-                f"{path}: variables {', '.join(absent)} missing (an ARM sondewnpn file has "
-                f"{', '.join(_ARM_NEEDED)})"
-            )
+    with open_netcdf(path, _ARM_NEEDED, "ARM sondewnpn") as nc:
         n = nc.variables["time_offset"].shape[0]
 
         def column(name: str) -> np.ndarray:

@@ -252,3 +252,22 @@ def with_wind_track(sounding: Sounding, altitude_m, elapsed_s, positions: str) -
     time = sounding.launch_time + np.round(at * 1e9).astype("timedelta64[ns]")
     track = Track(time=time, lat=lat, lon=lon, altitude_m=p.altitude_m)
     return replace(sounding, track=track, positions=positions)
+
+
+def open_netcdf(path: Path, needed, kind: str):
+    """``path`` opened with netCDF4 (masked arrays on), after checking that it has the
+    variables ``needed`` of a ``kind`` file; DataError otherwise. Use as a context manager."""
+    import netCDF4
+
+    try:
+        nc = netCDF4.Dataset(path)
+    except OSError as err:
+        raise DataError(f"{path}: cannot read as netCDF ({err})") from None
+    nc.set_auto_mask(True)
+    absent = [name for name in needed if name not in nc.variables]
+    if absent:
+        nc.close()
+        raise DataError(
+            f"{path}: variables {', '.join(absent)} missing (a {kind} file has {', '.join(needed)})"
+        )
+    return nc

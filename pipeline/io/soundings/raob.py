@@ -25,7 +25,7 @@ import numpy as np
 from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.errors import DataError
 from pipeline.io.conventions import epoch_of, to_si
-from pipeline.io.soundings.core import Sounding, build, wind_components
+from pipeline.io.soundings.core import Sounding, build, open_netcdf, wind_components
 
 NEEDED = ("staLat", "staLon", "synTime", "prMan", "htMan", "tpMan", "wdMan", "wsMan")
 """Variables every RAOB file has."""
@@ -138,21 +138,8 @@ def read_raob(path: str | Path, skipped: list[str] | None = None) -> list[Soundi
     Records without two usable levels (an ascent that was not made, every value 99999) are
     left out and named in ``skipped`` when a list is given; DataError if no record is usable.
     """
-    import netCDF4
-
     path = Path(path)
-    try:
-        nc = netCDF4.Dataset(path)
-    except OSError as err:
-        raise DataError(f"{path}: cannot read as netCDF ({err})") from None
-    with nc:
-        nc.set_auto_mask(True)
-        absent = [name for name in NEEDED if name not in nc.variables]
-        if absent:
-            raise DataError(
-                f"{path}: variables {', '.join(absent)} missing (a NOAA/ESRL RAOB file has "
-                f"{', '.join(NEEDED)})"
-            )
+    with open_netcdf(path, NEEDED, "NOAA/ESRL RAOB") as nc:
         optional = ("htSigW", "prSigW", "wdSigW", "wsSigW", "prSigT", "tpSigT")
         names = [*NEEDED[3:], *(n for n in optional if n in nc.variables)]
         levels = {name: np.atleast_2d(_values(nc, name, path)) for name in names}
