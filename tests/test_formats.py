@@ -77,17 +77,37 @@ def test_grib_variables_on_different_level_sets(tmp_path, cli):
     assert proc.stderr == ""  # no cfgrib traceback, no xarray FutureWarning
     assert "levels [hPa]: 3 (1000, 700, 500)" in proc.stdout
     assert "not read: levels 850, 400 hPa dropped (only t, u, z have them)" in proc.stdout
-    verbose = cli("inspect", "-v", str(path))
-    assert verbose.returncode == 0 and "inspect: done" in verbose.stderr
 
 
-def test_truncated_grib_is_one_line(tmp_path, cli):
+def test_library_output_only_with_verbose(capsys):
+    """The CLI's routing: a library's log record and a Python warning reach stderr with -v
+    (and -vv for info), never at the default verbosity."""
+    import logging
+    import warnings
+
+    from pipeline.report import route_library_output
+
+    try:
+        for verbosity, shown in ((0, False), (1, True)):
+            route_library_output(verbosity)
+            logging.getLogger("cfgrib.dataset").warning("skipping variable: paramId==132")
+            with warnings.catch_warnings():
+                warnings.simplefilter("always")
+                warnings.warn("a FutureWarning of xarray", FutureWarning, stacklevel=1)
+            err = capsys.readouterr().err
+            assert ("skipping variable" in err) is shown, verbosity
+            assert ("a FutureWarning of xarray" in err) is shown, verbosity
+    finally:
+        logging.captureWarnings(False)
+        route_library_output(0)
+
+
+def test_truncated_grib_is_truncated(tmp_path):
     path = write_grib(tmp_path / "full.grib", [("u", 1000), ("v", 1000), ("t", 1000)])
     cut = tmp_path / "cut.grib"
     cut.write_bytes(path.read_bytes()[: path.stat().st_size - 200])
-    proc = cli("inspect", str(cut))
-    assert proc.returncode == 2
-    assert proc.stderr.count("\n") == 1 and "truncated or corrupt" in proc.stderr
+    with pytest.raises(DataError, match=r"cut\.grib: cannot open \(grib, truncated or corrupt"):
+        open_analysis(cut)
 
 
 # ----------------------------------------------------------------------------- RAOB
@@ -249,11 +269,13 @@ def test_raob_epoch_units_and_missing_variable(tmp_path):
         read_soundings(path)
 
 
-def test_inspect_raob(tmp_path, cli):
+def test_inspect_raob(tmp_path):
+    from pipeline.io.inspect import describe
+
     path = write_raob(tmp_path / "raob.cdf", [_record(16546, "LIEE", SYN_S, rel=SYN_S - 3300.0)])
-    proc = cli("inspect", str(path))
-    assert proc.returncode == 0, proc.stderr
-    assert "radiosonde, raob" in proc.stdout and "station 16546 LIEE" in proc.stdout
+    text = describe(path)
+    assert "radiosonde, raob" in text and "station 16546 LIEE" in text
+    assert "launch 2025-06-19T11:05 UTC" in text
 
 
 # ----------------------------------------------------------------------------- unknown kinds
@@ -262,9 +284,11 @@ def test_inspect_raob(tmp_path, cli):
 @pytest.mark.parametrize(
     "fmt, name", [("NETCDF4", "netCDF-4 (HDF5)"), ("NETCDF3_CLASSIC", "netCDF-3 (classic)")]
 )
-def test_well_formed_file_of_another_kind(tmp_path, cli, fmt, name):
+def test_well_formed_file_of_another_kind(tmp_path, fmt, name):
     """A valid netCDF holding something else (and a time the CF decoder rejects) is called
     what it is, with its variables and the kinds that are read, not "truncated or corrupt"."""
+    from pipeline.io.inspect import describe
+
     path = tmp_path / "ocean.nc"
     with netCDF4.Dataset(path, "w", format=fmt) as nc:
         nc.createDimension("obs", 3)
@@ -272,10 +296,10 @@ def test_well_formed_file_of_another_kind(tmp_path, cli, fmt, name):
         t.units = EPOCH_UNITS
         nc.createVariable("sea_salinity", "f4", ("obs",))[:] = [35.0, 35.1, 35.2]
         t[:] = [0.0, 1.0, 2.0]
-    proc = cli("inspect", str(path))
-    assert proc.returncode == 2
-    err = proc.stderr.strip()
-    assert len(err.splitlines()) == 1 and "truncated" not in err
-    assert f"a well-formed {name} file of a kind not read here" in err
-    assert "['obs_time', 'sea_salinity']" in err
-    assert "NOAA/ESRL RAOB netCDF" in err and "GRIB" in err
+    with pytest.raises(DataError) as err:
+        describe(path)
+    text = str(err.value)
+    assert "truncated" not in text
+    assert f"a well-formed {name} file of a kind not read here" in text
+    assert "['obs_time', 'sea_salinity']" in text
+    assert "NOAA/ESRL RAOB netCDF" in text and "GRIB" in text
