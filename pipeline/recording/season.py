@@ -24,15 +24,27 @@ PANELS = (
 )
 
 
-def _colour(i: int, n: int) -> list[int]:
-    """Distinct colours from blue (analysis) to red (the longest lead) to grey (sounding)."""
-    frac = i / max(n - 1, 1)
+def _colour(source: str, i: int, n: int) -> list[int]:
+    """Blue for the analysis, through purple to red for the longer leads, grey for the
+    sounding's own profile."""
+    if source == "sounding":
+        return [150, 150, 150]
+    frac = i / max(n - 2, 1)
     return [int(40 + 200 * frac), int(110 - 60 * frac), int(220 - 180 * frac)]
 
 
-def _blueprint() -> rrb.Blueprint:
+def _blueprint(altitude_m: np.ndarray) -> rrb.Blueprint:
+    """Four time-series panels over the whole altitude range."""
+    whole = rrb.TimeAxis(
+        view_range=rrb.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seq=int(altitude_m[0])),
+            end=rrb.TimeRangeBoundary.absolute(seq=int(altitude_m[-1])),
+        )
+    )
+    views = (rrb.TimeSeriesView(origin=o, name=n, axis_x=whole) for o, n in PANELS)
     return rrb.Blueprint(
-        rrb.Grid(*(rrb.TimeSeriesView(origin=origin, name=name) for origin, name in PANELS)),
+        rrb.Grid(*views),
+        rrb.TimePanel(timeline=ALTITUDE_TIMELINE, play_state="following"),
         collapse_panels=True,
     )
 
@@ -54,7 +66,7 @@ def record_season(ds: xr.Dataset, path: str | Path) -> Path:
         )
         for i, source in enumerate(sources):
             sel = ds.sel(source=source)
-            colour = [_colour(i, len(sources))]
+            colour = [_colour(source, i, len(sources))]
             series = [
                 ("velocity_error/east_bias", sel["e_east_bias"], 1.0),
                 ("velocity_error/east_std", sel["e_east_std"], 1.0),
@@ -76,4 +88,6 @@ def record_season(ds: xr.Dataset, path: str | Path) -> Path:
                 style = rr.SeriesLines(names=f"{source} {entity.split('/')[1]}", colors=colour)
                 send_series(rec, f"{entity}/{source}", style, index, values)
 
-    return save_recording(new_recording("verify-season"), path, blueprint=_blueprint(), log=log)
+    return save_recording(
+        new_recording("verify-season"), path, blueprint=_blueprint(altitude), log=log
+    )
