@@ -25,16 +25,17 @@ LEVELS_V = (1000, 700, 500)
 
 def _grib_value(short: str, level: int) -> np.ndarray:
     """A distinct 3 x 4 field per variable and level (lat 42..40, lon 8..11)."""
-    base = {"u": 10.0, "v": -5.0, "t": 250.0, "z": 50_000.0}[short]
+    base = {"u": 10.0, "v": -5.0, "t": 250.0, "z": 50_000.0, "2t": 280.0, "msl": 1e5}[short]
     return base + level / 100.0 + np.arange(12.0).reshape(3, 4)
 
 
-def write_grib(path: Path, fields) -> Path:
-    """GRIB2 messages on pressure levels from ecCodes' own sample (the layout cfgrib reads)."""
+def write_grib(path: Path, fields, sample: str = "regular_ll_pl_grib2") -> Path:
+    """GRIB2 messages from ecCodes' own sample (pressure levels by default; the layout cfgrib
+    reads)."""
     eccodes = pytest.importorskip("eccodes")
     with open(path, "wb") as fh:
         for short, level in fields:
-            h = eccodes.codes_grib_new_from_samples("regular_ll_pl_grib2")
+            h = eccodes.codes_grib_new_from_samples(sample)
             for key, value in (
                 ("Ni", 4),
                 ("Nj", 3),
@@ -46,12 +47,11 @@ def write_grib(path: Path, fields) -> Path:
                 ("jDirectionIncrementInDegrees", 1.0),
                 ("dataDate", 20240603),
                 ("dataTime", 0),
-                ("typeOfLevel", "isobaricInhPa"),
-                ("level", level),
+                *((("typeOfLevel", "isobaricInhPa"), ("level", level)) if level else ()),
                 ("shortName", short),
             ):
                 eccodes.codes_set(h, key, value)
-            eccodes.codes_set_values(h, _grib_value(short, level).ravel())
+            eccodes.codes_set_values(h, _grib_value(short, level or 0).ravel())
             eccodes.codes_write(h, fh)
             eccodes.codes_release(h)
     return path
@@ -100,6 +100,15 @@ def test_library_output_only_with_verbose(capsys):
     finally:
         logging.captureWarnings(False)
         route_library_output(0)
+
+
+def test_grib_without_pressure_levels_says_what_it_holds(tmp_path):
+    path = write_grib(tmp_path / "sfc.grib", [("2t", None), ("msl", None)], "regular_ll_sfc_grib2")
+    with pytest.raises(DataError) as err:
+        open_analysis(path)
+    text = str(err.value)
+    assert "a well-formed GRIB2 file of a kind not read here" in text and "truncated" not in text
+    assert "['2t on heightAboveGround', 'msl on meanSea']" in text and "radiosonde files" in text
 
 
 def test_truncated_grib_is_truncated(tmp_path):

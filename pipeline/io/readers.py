@@ -175,9 +175,16 @@ def _open_grib(path: Path, kwargs: dict) -> xr.Dataset:
             "(pip install 'balloon-pipeline[grib]')"
         ) from None
     backend = {"indexpath": "", "filter_by_keys": GRIB_FILTER, "errors": "raise"}
-    parts = cfgrib.open_datasets(str(path), backend_kwargs=backend, **kwargs)
+    try:
+        parts = cfgrib.open_datasets(str(path), backend_kwargs=backend, **kwargs)
+    except KeyError:  # cfgrib's index has no paramId when no message passes the filter
+        parts = []
     if not parts:
-        raise DataError(f"{path}: GRIB file without messages on pressure levels (isobaricInhPa)")
+        raise DataError(
+            f"{path}: a well-formed {format_name(path)} file of a kind not read here: no "
+            f"messages on pressure levels (isobaricInhPa); it holds {_grib_inventory(path)}; "
+            f"{KINDS_READ}"
+        )
     if len(parts) == 1:
         return parts[0]
     used = [ds for ds in parts if any(_canonical_name(ds[k]) for k in ds.data_vars)] or parts
@@ -210,6 +217,26 @@ def _open_grib(path: Path, kwargs: dict) -> xr.Dataset:
     )
     merged.attrs["dropped"] = "; ".join(notes)
     return merged
+
+
+def _grib_inventory(path: Path, most: int = 12) -> list[str]:
+    """'shortName on typeOfLevel' of the GRIB messages of ``path`` (distinct, at most
+    ``most``), read with ecCodes."""
+    import eccodes
+
+    found: list[str] = []
+    with open(path, "rb") as fh:
+        while len(found) < most and (handle := eccodes.codes_grib_new_from_file(fh)) is not None:
+            try:
+                text = (
+                    f"{eccodes.codes_get(handle, 'shortName')} on "
+                    f"{eccodes.codes_get(handle, 'typeOfLevel')}"
+                )
+            finally:
+                eccodes.codes_release(handle)
+            if text not in found:
+                found.append(text)
+    return found
 
 
 def _coord_text(value) -> str:
