@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from pipeline.errors import InputError
-from pipeline.report import Reporter
+from pipeline.report import Reporter, route_library_output
 from pipeline.stages.registry import STAGES, load_stage
 
 
@@ -70,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
                 help="fly this burner schedule (on/off toggles, s) instead of planning",
             )
         if name == "verify-sounding":
-            p.add_argument("--sounding", required=True, help="radiosonde file or glob")
+            p.add_argument("--sounding", help="radiosonde file or glob (default: [data] soundings)")
             p.add_argument(
                 "--wind",
                 choices=("analysis", "forecast", "sounding"),
@@ -102,6 +102,7 @@ def dispatch(args: argparse.Namespace, rep: Reporter) -> list[Path]:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     rep = Reporter(-1 if args.quiet else args.verbose)
+    route_library_output(rep.verbosity)
     t0 = time.monotonic()
     try:
         dispatch(args, rep)

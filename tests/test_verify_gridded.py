@@ -453,29 +453,40 @@ def test_csv_columns_and_path_length(world):
 
 
 def test_glob_summary(world):
-    """summary.csv aggregates the six per-sounding tables by altitude (error statistics and
-    the ellipse coverage), recomputed here from the CSVs; each sounding has its recording."""
+    """summary.csv holds, per source and altitude, the statistics of the per-sounding tables
+    of that source (recomputed here from the CSVs of the runs that chose it); each sounding
+    has its recording."""
     for stem in world["truth"]:
         assert (world["out"] / "recordings" / f"verify-{stem}.rrd").stat().st_size > 0
     for name, run in world["runs"].items():
-        summary = run["summary"].set_index("altitude_m")
+        summary = run["summary"]
+        assert list(summary["source"].unique()) == [
+            "analysis",
+            *(f"fc-{lead:02d}" for lead in (66, 54, 42, 30, 18, 6)),
+            "sounding",
+        ]
+        mine = summary[summary["source"] == name].set_index("altitude_m")
         rows = pd.concat(run["tables"].values())
         by = rows.groupby("altitude_m")
-        assert (summary["n_soundings"] == 6).all()
-        np.testing.assert_allclose(summary["error_mean_m"], by["error_m"].mean(), rtol=1e-6)
-        np.testing.assert_allclose(summary["error_max_m"], by["error_m"].max(), rtol=1e-6)
-        np.testing.assert_allclose(summary["e_east_mean"], by["e_east"].mean(), atol=1e-6)
+        assert (mine["n"] == 6).all() and (mine["n_cut"] == 0).all()
+        # the season steps on the altitude grid (5 substeps of 50 m, all soundings at once),
+        # the CSVs sample by sample (10 s = 50 m): both midpoint schemes, within 0.5 m
+        np.testing.assert_allclose(mine["error_mean_m"], by["error_m"].mean(), atol=0.5)
+        t_h = by["t_s"].mean()
+        np.testing.assert_allclose(mine["e_east_bias"] * t_h, by["e_east"].mean() * t_h, atol=0.5)
+        np.testing.assert_allclose(mine["e_north_std"] * t_h, by["e_north"].std() * t_h, atol=0.5)
         if name == "analysis":
-            assert (summary["n_with_ellipse"] == 0).all() and summary["coverage"].isna().all()
+            assert (mine["n_ellipse"] == 0).all() and mine["inside_99.73"].isna().all()
             continue
         coverage = by["inside_ellipse"].mean()
-        np.testing.assert_allclose(summary["coverage"], coverage, atol=1e-6)
-        assert (summary["n_with_ellipse"] == 6).all()
+        np.testing.assert_allclose(mine["inside_99.73"], coverage, atol=1e-6)
+        assert (mine["n_ellipse"] == 6).all()
     # the gust sounding is outside the 6 h ellipse above 5 km, the others inside
-    cov = world["runs"]["fc-06"]["summary"].set_index("altitude_m")["coverage"]
+    summary = world["runs"]["fc-06"]["summary"].set_index(["source", "altitude_m"])
+    cov = summary.loc["fc-06", "inside_99.73"]
     print(
         f"\nfc-06 ellipse coverage at 20 km {cov[20_000.0]:.3f}; fc-66 "
-        f"{world['runs']['fc-66']['summary'].set_index('altitude_m')['coverage'][20_000.0]:.3f}"
+        f"{summary.loc[('fc-66', 20_000.0), 'inside_99.73']:.3f}"
     )
     assert cov[20_000.0] <= 5 / 6
 
@@ -536,7 +547,7 @@ def test_glob_skips_a_sounding_without_data(world, tmp_path):
     vs.run(cfg, rep, sounding=str(tmp_path / "*.cdf"), wind="forecast", lead=66)
     assert f"warning: {late}: flight" in rep.stream.getvalue()
     summary = pd.read_csv(tmp_path / "out" / "verify" / "summary.csv")
-    assert (summary["n_soundings"] == 1).all()
+    assert (summary.loc[summary["source"] == "fc-66", "n"] == 1).all()
     manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())
     assert list(manifest["stages"]["verify-sounding"]["skipped"]) == [str(late)]
     # the one verified is the 2005-02-02 sounding of the world, same numbers
@@ -555,3 +566,76 @@ def test_glob_with_nothing_verifiable_and_missing_data(world, tmp_path):
     nowhere = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, analysis="nowhere/*.nc"))
     with pytest.raises(DataError, match="nowhere"):
         vs.run(nowhere, _rep(), sounding=str(tmp_path / "*.cdf"), wind="analysis")
+
+
+# ----------------------------------------------------------------------------- season
+
+
+def test_season_summary_with_a_sounding_leaving_the_region(world, tmp_path, capsys):
+    """The season summary over the six sondes and a seventh launched 2.6 deg east of the
+    site, near the tiny world's east edge (12.7 E): its predictions leave the data region, so
+    it is cut there and counted (n + n_cut = 7), not dropped. Per source: the analysis
+    reproduces the five plain sondes; the sonde's own profile reproduces all seven; the 66 h
+    forecasts spread wider than the 6 h ones (the tiny world's error std at the jet is
+    6.5 vs 2.8 m/s); the coverage of the Eq. (12) ellipses is reported per level."""
+    out = tmp_path / "out"
+    (out / "verify").mkdir(parents=True)
+    (out / "error_stats.nc").write_bytes((world["out"] / "error_stats.nc").read_bytes())
+    sondes = tmp_path / "sondes"
+    sondes.mkdir()
+    for stem in world["truth"]:
+        (sondes / f"{stem}.cdf").write_bytes((world["sondes"] / f"{stem}.cdf").read_bytes())
+    fix = world["truth"][_stem("2005-02-02")]
+    keys = ("alt_m", "u", "v", "pres_pa", "tdry_k")
+    drifter = _stem("2005-02-02", "E1")
+    write_arm_sonde(
+        sondes / f"{drifter}.cdf",
+        fix["time"],
+        fix["lat"],
+        fix["lon"] + 2.6,
+        *(fix[k] for k in keys),
+    )
+    cfg = load_config(world["config"]).with_out(out)
+    written = vs.run(cfg, _rep(), sounding=str(sondes / "*.cdf"), wind="analysis")
+    for name in ("verify/summary.csv", "verify/summary.nc", "recordings/verify-season.rrd"):
+        assert out / name in written, name
+    ds = xr.load_dataset(out / "verify" / "summary.nc")
+    assert list(ds["level"].values) == [0.5, 0.9, 0.9973]
+    summary = pd.read_csv(out / "verify" / "summary.csv").set_index(["source", "altitude_m"])
+    an = summary.loc["analysis"]
+    # every sonde reaches 22 km: each altitude counts it either verified or cut
+    assert ((an["n"] + an["n_cut"]) == 7).all()
+    assert an["n_cut"].iloc[0] == 0 and an.loc[20_000.0, "n_cut"] == 1
+    first_cut = an.index[an["n_cut"] > 0][0]
+    assert (an.loc[an.index >= first_cut, "n_cut"] == 1).all()  # cut once, stays cut
+    for lead in ("fc-66", "fc-06"):
+        assert summary.loc[(lead, 20_000.0), "n_cut"] == 1
+    own = summary.loc["sounding"]
+    assert (own["n"] == 7).all() and (own["n_cut"] == 0).all()
+    assert own["e_east_std"].abs().max() < 0.01 and own["dx_north_bias_m"].abs().max() < 2.0
+    assert (own["inside_99.73"] == 1.0).all()
+    wide = {
+        k: float(np.hypot(*summary.loc[(k, 20_000.0), ["e_east_std", "e_north_std"]]))
+        for k in ("fc-66", "fc-06")
+    }
+    assert wide["fc-66"] > 1.3 * wide["fc-06"]
+    stdout = capsys.readouterr().out
+    assert "season summary over 7 soundings" in stdout
+    assert "cut where the prediction left the data region" in stdout and "analysis 1" in stdout
+    row = summary.loc[("fc-06", 20_000.0)]
+    print(
+        f"\nseason at 20 km: fc-66 e std {wide['fc-66']:.2f} m/s, fc-06 {wide['fc-06']:.2f} m/s; "
+        f"fc-06 inside 50/90/99.73 %: {row['inside_50']:.2f}/{row['inside_90']:.2f}/"
+        f"{row['inside_99.73']:.2f} of {int(row['n_ellipse'])}; analysis cut from "
+        f"{first_cut:g} m"
+    )
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(out / "recordings" / "verify-season.rrd")
+    for entity in (
+        "/velocity_error/east_std/fc-06",
+        "/coverage/99.73/fc-66",
+        "/count/cut/analysis",
+    ):
+        chunks = reader.stream().filter(content=entity).to_chunks()
+        assert sum(c.num_rows for c in chunks) > 0, entity

@@ -10,9 +10,10 @@ canonical layout of docs/ARCHITECTURE.md:
 - forecast: dims ``(init, step, level, lat, lon)``, ``init`` datetime64[ns], ``step``
   timedelta64[ns], coordinate ``valid_time (init, step)``; same variables.
 
-Variables are recognised by name (:data:`VARIABLE_MAP`, case-insensitive) or by their CF
-``standard_name`` / cfgrib ``GRIB_cfName``; coordinates by ``standard_name``/``units`` first and
-by name second; units are converted with the :data:`UNITS` table (pvlib style). Every problem is
+Variables are recognised by name (:data:`~pipeline.io.conventions.VARIABLE_MAP`,
+case-insensitive) or by their CF ``standard_name`` / cfgrib ``GRIB_cfName``; coordinates by
+``standard_name``/``units`` first and by name second; units are converted with the
+:data:`~pipeline.io.conventions.UNITS` table (pvlib style). Every problem is
 one :class:`~pipeline.errors.DataError` naming the file and the variable.
 
 Data stay lazy: each file is opened with dask chunks of about :data:`CHUNK_BYTES` along the
@@ -34,152 +35,31 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from pipeline.constants import G0_M_S2
 from pipeline.errors import DataError
-from pipeline.io.products import synthetic_flag
-
-REQUIRED = ("u", "v", "t", "zg")
-"""Canonical variables every gridded input must hold."""
-
-VARIABLE_MAP: dict[str, tuple[str, ...]] = {
-    "u": (
-        "u",
-        "ua",
-        "ugrd",
-        "uwnd",
-        "u_component_of_wind",
-        "u-component_of_wind_isobaric",
-        "eastward_wind",
-    ),
-    "v": (
-        "v",
-        "va",
-        "vgrd",
-        "vwnd",
-        "v_component_of_wind",
-        "v-component_of_wind_isobaric",
-        "northward_wind",
-    ),
-    "t": ("t", "ta", "tmp", "air", "temperature", "temperature_isobaric", "air_temperature"),
-    "zg": (
-        "z",
-        "zg",
-        "gh",
-        "hgt",
-        "phi",
-        "geopotential",
-        "geopotential_isobaric",
-        "geopotential_height",
-        "geopotential_height_isobaric",
-    ),
-}
-"""Canonical name -> raw variable names seen in ERA5 (old/new CDS), CF, cfgrib and GFS files."""
-
-STANDARD_NAMES: dict[str, tuple[str, ...]] = {
-    "u": ("eastward_wind",),
-    "v": ("northward_wind",),
-    "t": ("air_temperature",),
-    "zg": ("geopotential", "geopotential_height"),
-}
-"""Canonical name -> CF standard names (``standard_name`` or cfgrib's ``GRIB_cfName``)."""
-
-DESCRIPTIONS = {
-    "u": "eastward wind",
-    "v": "northward wind",
-    "t": "air temperature",
-    "zg": "geopotential or geopotential height",
-}
-
-UNITS: dict[str, dict[str, tuple[float, float]]] = {
-    "wind": {
-        u: (1.0, 0.0)
-        for u in (
-            "m s-1",
-            "m/s",
-            "ms-1",
-            "m.s-1",
-            "m s^-1",
-            "meter/second",
-            "meters/second",
-            "metre/second",
-            "m sec-1",
-        )
-    }
-    | {u: (0.514444, 0.0) for u in ("knots", "knot", "kt", "kts")},
-    "temperature": {u: (1.0, 0.0) for u in ("k", "kelvin", "degk", "deg_k")}
-    | {u: (1.0, 273.15) for u in ("degc", "deg_c", "c", "celsius", "degrees_celsius")},
-    "height": {
-        u: (1.0 / G0_M_S2, 0.0) for u in ("m2 s-2", "m2/s2", "m2.s-2", "m2s-2", "j kg-1", "j/kg")
-    }
-    | {u: (1.0, 0.0) for u in ("m", "gpm", "meter", "meters", "metre", "metres", "gp m")},
-    "pressure": {
-        "pa": (1.0, 0.0),
-        "hpa": (100.0, 0.0),
-        "mb": (100.0, 0.0),
-        "mbar": (100.0, 0.0),
-        "millibar": (100.0, 0.0),
-        "millibars": (100.0, 0.0),
-        "kpa": (1000.0, 0.0),
-    },
-}
-"""Quantity -> normalised raw units -> (scale, offset): SI value = raw * scale + offset."""
-
-QUANTITY = {"u": "wind", "v": "wind", "t": "temperature", "zg": "height"}
-CANONICAL_ATTRS = {
-    "u": {"units": "m s-1", "standard_name": "eastward_wind", "long_name": "eastward wind"},
-    "v": {"units": "m s-1", "standard_name": "northward_wind", "long_name": "northward wind"},
-    "t": {"units": "K", "standard_name": "air_temperature", "long_name": "air temperature"},
-    "zg": {
-        "units": "m",
-        "standard_name": "geopotential_height",
-        "long_name": "geopotential height",
-    },
-}
-
-LEVEL_NAMES = (
-    "level",
-    "pressure_level",
-    "isobaricinhpa",
-    "isobaricinpa",
-    "plev",
-    "lev",
-    "pressure",
-    "air_pressure",
-    "pres",
+from pipeline.io.conventions import (
+    CANONICAL_ATTRS,
+    DESCRIPTIONS,
+    INIT_NAMES,
+    LAT_NAMES,
+    LAT_UNITS,
+    LEVEL_NAMES,
+    LON_NAMES,
+    LON_UNITS,
+    QUANTITY,
+    REQUIRED,
+    STANDARD_NAMES,
+    STEP_NAMES,
+    STEP_UNITS,
+    TIME_NAMES,
+    UNITS,
+    VARIABLE_MAP,
+    norm_units,
 )
-LAT_NAMES = ("latitude", "lat", "nav_lat")
-LON_NAMES = ("longitude", "lon", "nav_lon")
-INIT_NAMES = ("init_time", "init", "forecast_reference_time", "reftime", "run_time")
-STEP_NAMES = ("step", "lead_time", "leadtime", "forecast_period", "lead")
-TIME_NAMES = ("time", "valid_time", "date", "datetime")
-LAT_UNITS = ("degrees_north", "degree_north", "degree_n", "degrees_n", "degreen", "degreesn")
-LON_UNITS = ("degrees_east", "degree_east", "degree_e", "degrees_e", "degreee", "degreese")
-STEP_UNITS = {
-    "hours": "h",
-    "hour": "h",
-    "h": "h",
-    "hr": "h",
-    "hrs": "h",
-    "minutes": "min",
-    "minute": "min",
-    "min": "min",
-    "seconds": "s",
-    "second": "s",
-    "s": "s",
-    "sec": "s",
-    "days": "D",
-    "day": "D",
-    "d": "D",
-}
+from pipeline.io.products import synthetic_flag
+from pipeline.io.soundings.detect import KINDS as SOUNDING_KINDS
 
 CHUNK_BYTES = 64 * 2**20
 """Target size of one dask chunk along the time (init) axis [bytes]."""
-
-
-def _norm_units(units: object) -> str:
-    """Units text in a comparable form: lower case, ``**`` and ``^`` dropped, single spaces."""
-    text = str(units).strip().lower().replace("**", "").replace("^", "")
-    return " ".join(text.split())
 
 
 def _units_of(var: xr.DataArray) -> str | None:
@@ -205,6 +85,32 @@ def _file_format(path: Path) -> str:
     raise DataError(f"{path}: not a netCDF or GRIB file ({what})")
 
 
+FORMAT_NAMES = {
+    b"CDF\x01": "netCDF-3 (classic)",
+    b"CDF\x02": "netCDF-3 (64-bit offset)",
+    b"CDF\x05": "netCDF-3 (64-bit data)",
+    b"\x89HDF": "netCDF-4 (HDF5)",
+}
+
+
+def format_name(path: Path) -> str:
+    """What the file is, from its first bytes: 'netCDF-3 (classic)', 'netCDF-4 (HDF5)',
+    'GRIB2', ...; 'unknown' for anything else."""
+    with open(path, "rb") as fh:
+        head = fh.read(1024)
+    if head[:4] in FORMAT_NAMES:
+        return FORMAT_NAMES[head[:4]]
+    at = head.find(b"GRIB")
+    return f"GRIB{head[at + 7]}" if at >= 0 and len(head) > at + 7 else "unknown"
+
+
+KINDS_READ = (
+    "the readers read gridded analyses and forecasts (u, v, t and z or gh on pressure levels, "
+    f"in netCDF or GRIB) and radiosonde files ({SOUNDING_KINDS})"
+)
+"""Every kind of file the package reads, for messages about files of other kinds."""
+
+
 def _check_netcdf3_size(path: Path) -> None:
     """DataError if a classic (CDF-1/2) file is shorter than its header says.
 
@@ -226,35 +132,127 @@ def _check_netcdf3_size(path: Path) -> None:
         ) from None
 
 
+GRIB_FILTER = {"typeOfLevel": "isobaricInhPa"}
+"""The GRIB messages read: pressure levels only."""
+
+
 def _open_raw(path: Path) -> xr.Dataset:
     """Open one file lazily (no dask yet) with times decoded and timedeltas left numeric."""
     fmt = _file_format(path)
     kwargs: dict = {"decode_timedelta": False, "cache": False}
-    if fmt == "grib":
-        try:
-            import cfgrib  # noqa: F401
-        except ImportError:
-            raise DataError(
-                f"{path}: GRIB files need cfgrib and eccodes: install the `grib` extra "
-                "(pip install 'balloon-pipeline[grib]')"
-            ) from None
-        kwargs |= {
-            "engine": "cfgrib",
-            "backend_kwargs": {"indexpath": "", "filter_by_keys": {"typeOfLevel": "isobaricInhPa"}},
-        }
-    else:
-        kwargs["engine"] = "netcdf4"
-        _check_netcdf3_size(path)
     try:
-        return xr.open_dataset(path, **kwargs)
+        if fmt == "grib":
+            return _open_grib(path, kwargs)
+        _check_netcdf3_size(path)
+        try:
+            return xr.open_dataset(path, engine="netcdf4", **kwargs)
+        except ValueError:  # times it cannot decode: open undecoded to say what the file is
+            return xr.open_dataset(path, engine="netcdf4", decode_times=False, **kwargs)
+    except DataError:
+        raise
     except Exception as err:  # netCDF-C, HDF5 and ecCodes raise assorted types
         raise DataError(
             f"{path}: cannot open ({fmt}, truncated or corrupt?): {type(err).__name__}: {err}"
         ) from None
 
 
+def _open_grib(path: Path, kwargs: dict) -> xr.Dataset:
+    """The pressure-level messages of a GRIB file as one dataset: every variable, each on the
+    levels (and steps, times) all recognised variables share; ``attrs["dropped"]`` says what
+    was left out (cfgrib alone keeps the first variable's levels and skips the others)."""
+    try:
+        import cfgrib
+    except ImportError:
+        raise DataError(
+            f"{path}: GRIB files need cfgrib and eccodes: install the `grib` extra "
+            "(pip install 'balloon-pipeline[grib]')"
+        ) from None
+    backend = {"indexpath": "", "filter_by_keys": GRIB_FILTER, "errors": "raise"}
+    try:
+        parts = cfgrib.open_datasets(str(path), backend_kwargs=backend, **kwargs)
+    except KeyError:  # cfgrib's index has no paramId when no message passes the filter
+        parts = []
+    if not parts:
+        raise DataError(
+            f"{path}: a well-formed {format_name(path)} file of a kind not read here: no "
+            f"messages on pressure levels (isobaricInhPa); it holds {_grib_inventory(path)}; "
+            f"{KINDS_READ}"
+        )
+    if len(parts) == 1:
+        return parts[0]
+    used = [ds for ds in parts if any(_canonical_name(ds[k]) for k in ds.data_vars)] or parts
+    dims = sorted({str(d) for ds in used for d in ds.dims if d in ds.coords})
+    shared: dict[str, np.ndarray] = {}
+    notes = []
+    for dim in dims:
+        having = [ds for ds in used if dim in ds.dims]
+        values = functools.reduce(np.intersect1d, [ds[dim].values for ds in having])
+        union = functools.reduce(np.union1d, [ds[dim].values for ds in having])
+        if values.size < union.size:
+            shared[dim] = values
+            lost_values = np.setdiff1d(union, values)[:: -1 if dim == "isobaricInhPa" else 1]
+            lost = ", ".join(_coord_text(v) for v in lost_values)
+            what = f"levels {lost} hPa" if dim == "isobaricInhPa" else f"{dim} {lost}"
+            short = sorted(
+                str(k) for ds in having if ds.sizes[dim] > values.size for k in ds.data_vars
+            )
+            notes.append(f"{what} dropped (only {', '.join(short)} have them)")
+        if values.size == 0:
+            raise DataError(
+                f"{path}: the variables {sorted(str(k) for ds in having for k in ds.data_vars)} "
+                f"share no {dim} values; expected common pressure levels"
+            )
+    merged = xr.merge(
+        [ds.sel({d: v for d, v in shared.items() if d in ds.dims}) for ds in used],
+        join="exact",
+        compat="override",
+        combine_attrs="drop_conflicts",
+    )
+    merged.attrs["dropped"] = "; ".join(notes)
+    return merged
+
+
+def _grib_inventory(path: Path, most: int = 12) -> list[str]:
+    """'shortName on typeOfLevel' of the GRIB messages of ``path`` (distinct, at most
+    ``most``), read with ecCodes."""
+    import eccodes
+
+    found: list[str] = []
+    with open(path, "rb") as fh:
+        while len(found) < most and (handle := eccodes.codes_grib_new_from_file(fh)) is not None:
+            try:
+                text = (
+                    f"{eccodes.codes_get(handle, 'shortName')} on "
+                    f"{eccodes.codes_get(handle, 'typeOfLevel')}"
+                )
+            finally:
+                eccodes.codes_release(handle)
+            if text not in found:
+                found.append(text)
+    return found
+
+
+def _coord_text(value) -> str:
+    """One coordinate value as text: levels in hPa, steps in hours."""
+    if np.issubdtype(np.asarray(value).dtype, np.timedelta64):
+        return f"{value / np.timedelta64(1, 'h'):g} h"
+    if np.issubdtype(np.asarray(value).dtype, np.datetime64):
+        return np.datetime_as_string(value, unit="m")
+    return f"{value:g}"
+
+
 # ---------------------------------------------------------------------------------------------
 # Recognising variables and axes
+
+
+def _canonical_name(var: xr.DataArray) -> str | None:
+    """The canonical name (u, v, t, zg) of a raw variable, by name or CF standard name."""
+    lname = str(var.name).lower()
+    cf = str(var.attrs.get("standard_name", var.attrs.get("GRIB_cfName", "")))
+    for name in VARIABLE_MAP:
+        if lname in VARIABLE_MAP[name] or cf in STANDARD_NAMES[name]:
+            return name
+    return None
 
 
 def _find_variable(raw: xr.Dataset, name: str, path: Path) -> str | None:
@@ -301,7 +299,7 @@ def _axis_of(raw: xr.Dataset, name: str) -> str | None:
     """Which axis the coordinate ``name`` is: 'lat', 'lon', 'level', 'init', 'step', 'time'."""
     lname = name.lower()
     sn = _coord_attr(raw, name, "standard_name").lower()
-    units = _norm_units(_coord_attr(raw, name, "units"))
+    units = norm_units(_coord_attr(raw, name, "units"))
     dtype = raw[name].dtype if name in raw.variables else None
     if sn == "latitude" or units in LAT_UNITS or lname in LAT_NAMES:
         return "lat"
@@ -333,7 +331,7 @@ def _level_pa(raw: xr.Dataset, dim: str, path: Path) -> np.ndarray:
     for name in names:
         if name not in raw.variables:
             continue
-        units = _norm_units(_coord_attr(raw, name, "units"))
+        units = norm_units(_coord_attr(raw, name, "units"))
         if units in UNITS["pressure"]:
             scale, _ = UNITS["pressure"][units]
             return np.asarray(raw[name].values, dtype="float64") * scale
@@ -349,7 +347,7 @@ def _step_timedelta(values: np.ndarray, units: str, name: str, path: Path) -> np
     values = np.asarray(values)
     if values.dtype.kind == "m":
         return values.astype("timedelta64[ns]")
-    unit = STEP_UNITS.get(_norm_units(units).split(" since ")[0])
+    unit = STEP_UNITS.get(norm_units(units).split(" since ")[0])
     if unit is None:
         raise DataError(
             f"{path}: step coordinate '{name}': unknown units {units!r}; expected "
@@ -420,13 +418,14 @@ def canonicalize(
     makes it a forecast. Variables of ``require`` must be present.
     """
     found = {name: _find_variable(raw, name, path) for name in VARIABLE_MAP}
-    _require(path, require, [n for n in found if found[n] is not None], list(raw.data_vars))
     found = {n: k for n, k in found.items() if k is not None}
     if not found:
         raise DataError(
-            f"{path}: none of u, v, t, z/zg found; data contains "
-            f"{sorted(str(k) for k in raw.data_vars)}"
+            f"{path}: a well-formed {format_name(path)} file of a kind not read here: none of "
+            f"u, v, t, z/zg among its variables {sorted(str(k) for k in raw.variables)}; "
+            f"{KINDS_READ}"
         )
+    _require(path, require, list(found), list(raw.data_vars))
 
     # Axes of the data variables; scalar coordinates count for time/init/step.
     first = raw[next(iter(found.values()))]
@@ -509,14 +508,14 @@ def canonicalize(
             )
         units = _units_of(var)
         table = UNITS[QUANTITY[name]]
-        if units is None or _norm_units(units) not in table:
+        if units is None or norm_units(units) not in table:
             raise DataError(
                 f"{path}: variable '{rawname}' ({name}): unknown units {units!r}; "
                 f"expected one of {sorted(table)}"
             )
         time_axis = next((d for d in var.dims if rename[str(d)] in ("time", "init")), None)
         var = var.chunk({time_axis: _chunk_len(var, time_axis)} if time_axis else {})
-        scale, offset = table[_norm_units(units)]
+        scale, offset = table[norm_units(units)]
         if scale != 1.0 or offset != 0.0:
             var = var * scale + offset
         var = var.drop_vars(list(var.coords)).rename(rename)

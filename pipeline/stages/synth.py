@@ -87,6 +87,11 @@ def world_parameters(cfg) -> WorldParameters:
     )
 
 
+NOT_IN_WORLD = {"schedule": ("decision_lead_h",), "data": ("soundings",)}
+"""Keys of the fingerprinted sections that do not change the world's files (when the
+decision is due; where radiosondes are kept)."""
+
+
 def world_fingerprint(cfg) -> str:
     """Hash of everything that decides the world's content (not the balloon or the output)."""
     parts = {
@@ -96,6 +101,9 @@ def world_fingerprint(cfg) -> str:
         "synthetic": dataclasses.asdict(cfg.synthetic),
         "data": dataclasses.asdict(cfg.data),
     }
+    for section, names in NOT_IN_WORLD.items():
+        for name in names:
+            del parts[section][name]
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()
 
 
