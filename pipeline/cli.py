@@ -30,6 +30,7 @@ STAGES: dict[str, tuple[str, str]] = {
     "verify-sounding": ("pipeline.stages.verify_sounding", "predictions against a real ascent"),
     "hotair": ("pipeline.hotair.command", "hot-air balloon optimal trajectory planner"),
     "inspect": ("pipeline.io.inspect", "what the readers make of each file"),
+    "fetch": ("pipeline.fetch.command", "download what the config needs from public archives"),
 }
 
 
@@ -64,6 +65,10 @@ def _schedule(text: str) -> list[float]:
         ) from None
 
 
+def _what(text: str) -> tuple[str, ...]:
+    return tuple(w.strip() for w in text.split(",") if w.strip())
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # argparse's usage errors: one line, exit 2
         print(f"{self.prog}: {message}", file=sys.stderr)
@@ -91,7 +96,13 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         p.add_argument("--config", required=True, help="TOML configuration file")
         p.add_argument("--out", help="output folder (overrides [output] dir)")
-        if name in ("optimize", "record", "nightly"):
+        if name == "fetch":  # fetch (DESIGN 4.5)
+            p.add_argument("--what", type=_what, help="analysis,forecast,soundings (default: set)")
+            p.add_argument("--dry-run", action="store_true", help="print the plan, change nothing")
+            p.add_argument("--jobs", type=int, default=4, help="parallel downloads (default 4)")
+        if name == "nightly":
+            p.add_argument("--fetch", action="store_true", help="fetch the usable runs first")
+        if name in ("optimize", "record", "nightly", "fetch"):
             p.add_argument("--day", type=_day, help="one launch day, YYYY-MM-DD")
         if name in ("build-db", "optimize", "nightly", "run"):
             p.add_argument("--scheduler", help='dask scheduler: "in-process" or tcp://HOST:PORT')
@@ -125,7 +136,7 @@ def dispatch(args: argparse.Namespace, rep: Reporter) -> list[Path]:
     cfg = cfg.with_scheduler(getattr(args, "scheduler", None))
     module = load_stage(args.command)
     options = {}
-    for key in ("day", "sounding", "wind", "lead"):
+    for key in ("day", "sounding", "wind", "lead", "what", "dry_run", "jobs", "fetch"):
         if getattr(args, key, None) is not None:
             options[key] = getattr(args, key)
     return module.run(cfg, rep, **options)

@@ -92,3 +92,31 @@ def data_availability(launch_s, top_s, ana, fc, leads_h, *, sounding_lead_h=None
             ),
         )
     return reason, inits
+
+
+def analysis_times_needed(launch_s, flight_s: float, sounding_lead_h: float, step_s: float):
+    """Per launch the analysis times [s] the rule above asks for: launch - sounding_lead_h to
+    the end of the flight, on the data's ``step_s`` grid, without a gap (list of arrays)."""
+    launch_s = np.atleast_1d(np.asarray(launch_s, dtype=float))
+    lo = np.floor((launch_s - sounding_lead_h * 3600.0) / step_s) * step_s
+    hi = np.ceil((launch_s + flight_s) / step_s) * step_s
+    return [np.arange(a, b + step_s / 2, step_s) for a, b in zip(lo, hi, strict=True)]
+
+
+def forecast_steps_needed(
+    launch_s, flight_s: float, leads_h, init_hours_utc, step_s: float
+) -> dict[float, np.ndarray]:
+    """Forecast run init [s] -> the steps [s] the rule above asks for: for every launch and
+    lead the run fc-LL (:func:`forecast_inits_s` on ``init_hours_utc``) and its steps, on the
+    source's ``step_s`` grid, from the last at or before launch to the first at or after the
+    end of the flight. Runs shared by several (day, lead) pairs get the union of their steps."""
+    launch_s = np.atleast_1d(np.asarray(launch_s, dtype=float))
+    hours_s = np.asarray(init_hours_utc, dtype=float) * 3600.0
+    runs: dict[float, set] = {}
+    for lead in leads_h:
+        init_s = forecast_inits_s(hours_s, launch_s - float(lead) * 3600.0)
+        lo = np.floor((launch_s - init_s) / step_s) * step_s
+        hi = np.ceil((launch_s + flight_s - init_s) / step_s) * step_s
+        for i, a, b in zip(init_s, lo, hi, strict=True):
+            runs.setdefault(float(i), set()).update(np.arange(a, b + step_s / 2, step_s).tolist())
+    return {i: np.array(sorted(s)) for i, s in sorted(runs.items())}

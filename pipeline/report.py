@@ -62,3 +62,39 @@ class Reporter:
                 )
         if show:
             print(file=self.stream, flush=True)
+
+
+class ByteProgress:
+    """A progress bar of bytes with the rate and the time left (stderr, on a terminal, not
+    when quiet); ``add`` may be called from several threads."""
+
+    def __init__(self, rep: Reporter, total_bytes: int, label: str = ""):
+        import threading
+
+        self.rep, self.total, self.label = rep, max(int(total_bytes), 1), label
+        self.done = 0
+        self.t0 = time.monotonic()
+        self._lock = threading.Lock()
+        self.show = rep.verbosity >= 0 and getattr(rep.stream, "isatty", lambda: False)()
+
+    def add(self, n: int) -> None:
+        with self._lock:
+            self.done += n
+            if self.show:
+                print(f"\r{self.line()}", end="", file=self.rep.stream, flush=True)
+
+    def line(self) -> str:
+        """``label [#####     ] 12.3/40.0 MB 1.2 MB/s eta 23 s``"""
+        frac = min(self.done / self.total, 1.0)
+        elapsed = max(time.monotonic() - self.t0, 1e-9)
+        rate = self.done / elapsed
+        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+        bar = "#" * int(30 * frac)
+        return (
+            f"{self.label} [{bar:<30}] {self.done / 1e6:.1f}/{self.total / 1e6:.1f} MB "
+            f"{rate / 1e6:.1f} MB/s eta {eta:4.0f} s"
+        )
+
+    def close(self) -> None:
+        if self.show:
+            print(file=self.rep.stream, flush=True)

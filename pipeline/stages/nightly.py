@@ -95,10 +95,15 @@ def _margin(value: float) -> str:
     return f"{'none':>10}" if np.isnan(value) else f"{value:>10.1f}"
 
 
-def run(cfg, rep, day: dt.date | None = None) -> list[Path]:
-    """The nightly job for ``day`` (default: the latest day the forecasts cover)."""
+def run(cfg, rep, day: dt.date | None = None, fetch: bool = False) -> list[Path]:
+    """The nightly job for ``day`` (default: the latest day the forecasts cover); with
+    ``fetch``, first the runs and analyses the config and ``day`` need that exist now."""
     t0 = time.monotonic()
     out = cfg.out_dir
+    if fetch:  # the fetch side (pipeline.fetch, DESIGN 4.5)
+        from pipeline.fetch.command import fetch_usable
+
+        fetch_usable(cfg, rep, day)
     with output_lock(out, rep, "nightly"):
         remove_temporaries(out, rep)
         n = len(standard_steps())

@@ -1,0 +1,109 @@
+"""ERA5 on pressure levels through the Copernicus CDS API (``cdsapi``, the user's key).
+
+One area-cropped request per launch day to ``reanalysis-era5-pressure-levels`` (netCDF,
+the hours, levels and region of the coverage rule); the delivered file goes through the
+readers and is written with provenance in ERA5 conventions. The key lives in
+``~/.cdsapirc`` (``url:`` and ``key:`` lines) or in CDSAPI_URL and CDSAPI_KEY.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.errors import ConfigError, DataError
+from pipeline.fetch.download import Downloader
+from pipeline.fetch.era5 import LICENCE, canonical_axes, day_requests, write_day
+from pipeline.fetch.grib import NETCDF_LOCK, provenance
+from pipeline.fetch.needs import Needs, Request
+
+NAME = "cds"
+DATASET = "reanalysis-era5-pressure-levels"
+VARIABLES = ("u_component_of_wind", "v_component_of_wind", "temperature", "geopotential")
+POINT_BYTES = 2
+"""Bytes per delivered value (netCDF with compression, about half of float32), estimate."""
+
+
+def plan(needs: Needs, settings) -> list[Request]:
+    """One Request per launch day, area-cropped at 0.25 degrees."""
+    r = needs.region
+    points = (round((r.lat_max - r.lat_min) / 0.25) + 1) * (
+        round((r.lon_max - r.lon_min) / 0.25) + 1
+    )
+    return day_requests(
+        needs,
+        NAME,
+        VARIABLES,
+        (f"{settings.cds_url.rstrip('/')}/{DATASET}",),
+        bytes_of=lambda n_t, n_l: n_t * n_l * len(VARIABLES) * points * POINT_BYTES,
+        messages_of=lambda n_t, n_l: 1,
+    )
+
+
+def cds_request(request: Request) -> dict:
+    """The CDS API request of ``request``: its dates and hours, levels, area [N, W, S, E]."""
+    times = np.array(request.times_s) * 1e9
+    when = times.astype("int64").astype("datetime64[ns]").astype("datetime64[s]").astype(object)
+    dates = sorted({t.date() for t in when})
+    if len(dates) > 1 and len({t.month for t in when}) > 1:
+        raise DataError(f"{request.dest}: a launch window across months is not one CDS request")
+    r = request.region
+    return {
+        "product_type": ["reanalysis"],
+        "variable": list(request.variables),
+        "year": [f"{dates[0].year}"],
+        "month": [f"{dates[0].month:02d}"],
+        "day": [f"{d.day:02d}" for d in dates],
+        "time": sorted({f"{t.hour:02d}:00" for t in when}),
+        "pressure_level": [f"{p:g}" for p in request.levels_hpa],
+        "data_format": "netcdf",
+        "download_format": "unarchived",
+        "area": [r.lat_max, r.lon_min, r.lat_min, r.lon_max],
+    }
+
+
+def key_location(home: Path | None = None) -> str | None:
+    """Where the CDS key was found, or None."""
+    if os.environ.get("CDSAPI_URL") and os.environ.get("CDSAPI_KEY"):
+        return "CDSAPI_URL/CDSAPI_KEY"
+    rc = Path(os.environ.get("CDSAPI_RC", (home or Path.home()) / ".cdsapirc"))
+    return str(rc) if rc.is_file() else None
+
+
+def check_key() -> None:
+    """ConfigError naming where the key goes when there is none."""
+    if key_location() is None:
+        raise ConfigError(
+            "cds: no CDS API key: put 'url: https://cds.climate.copernicus.eu/api' and "
+            "'key: <your personal access token>' in ~/.cdsapirc (or set CDSAPI_URL and "
+            "CDSAPI_KEY); the token is on your CDS profile page"
+        )
+
+
+def fetch(request: Request, dl: Downloader) -> None:
+    """Retrieve the day through cdsapi, keep the coverage rule's hours, write ``request.dest``."""
+    from pipeline.io.readers import open_one
+
+    check_key()
+    try:
+        import cdsapi
+    except ImportError:
+        raise DataError("cds: needs cdsapi: pip install 'balloon-pipeline[fetch]'") from None
+    url = request.urls[0].removesuffix("/" + DATASET)
+    client = cdsapi.Client(url=url if "CDSAPI_URL" not in os.environ else None, quiet=True)
+    with tempfile.TemporaryDirectory(prefix="balloon-cds-") as folder:
+        tmp = Path(folder) / "download.nc"
+        try:
+            client.retrieve(DATASET, cds_request(request), str(tmp))
+        except Exception as err:  # cdsapi raises requests' and its own types
+            raise DataError(f"cds: {DATASET}: {type(err).__name__}: {err}") from None
+        times = (np.array(request.times_s) * 1e9).astype("int64").astype("datetime64[ns]")
+        with NETCDF_LOCK:
+            _, ds = open_one(tmp, "analysis")
+            ds = canonical_axes(ds.sel(time=times).load())
+        write_day(ds, request, provenance(request.urls[0], LICENCE) | {"cds_dataset": DATASET})
+        if dl.progress is not None:
+            dl.progress.add(request.estimated_bytes)

@@ -1,0 +1,218 @@
+"""The `fetch` command (DESIGN 4.5): plan what the config's days need, say it (--dry-run),
+or download what is missing with bounded parallelism, and record it in manifest.json.
+
+Idempotent: a file that exists is complete (every file is written atomically), so it is not
+fetched again; temporary files a killed fetch left beside the outputs are removed first.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import datetime as dt
+import importlib
+import time
+from pathlib import Path
+
+from pipeline.coverage import iso
+from pipeline.errors import DataError, InputError
+from pipeline.fetch.download import Downloader
+from pipeline.fetch.needs import Needs, Request, needs_of
+from pipeline.io.manifest import update_manifest
+from pipeline.report import ByteProgress
+
+SOURCES = {
+    "gfs": "pipeline.fetch.gfs",
+    "ecmwf-open": "pipeline.fetch.ecmwf_open",
+    "arco": "pipeline.fetch.arco",
+    "cds": "pipeline.fetch.cds",
+}
+WHAT = ("analysis", "forecast", "soundings")
+
+
+def source_module(name: str):
+    return importlib.import_module(SOURCES[name])
+
+
+def plan_all(cfg, needs: Needs, what) -> dict[str, list[Request]]:
+    """Source name -> its Requests for ``what`` (no network; ConfigError/DataError for a
+    top level too low or a day outside the archive's span, before any download)."""
+    plans = {}
+    for kind in ("analysis", "forecast"):
+        name = getattr(cfg.fetch, kind)
+        if kind in what and name != "none":
+            plans[name] = source_module(name).plan(needs, cfg.fetch)
+    return plans
+
+
+def usable_now(requests: list[Request], cfg, now_s: float) -> tuple[list[Request], int]:
+    """The requests whose data exist at ``now_s``: forecast runs disseminated (init +
+    dissemination_delay_h), analysis days within the archive's latency. And how many not."""
+    from pipeline.fetch.era5 import LATENCY_S
+
+    delay_s = cfg.fetch.dissemination_delay_h * 3600.0
+    keep = [
+        r
+        for r in requests
+        if (
+            r.times_s[0] + delay_s <= now_s
+            if r.kind == "forecast"
+            else max(r.times_s) + LATENCY_S <= now_s
+        )
+    ]
+    return keep, len(requests) - len(keep)
+
+
+def remove_temporaries(requests: list[Request], rep) -> None:
+    """Delete what an interrupted atomic write of a planned file left (``.NAME.*.tmp``)."""
+    for r in requests:
+        for tmp in r.dest.parent.glob(f".{r.dest.name}.*.tmp"):
+            tmp.unlink(missing_ok=True)
+            rep.detail(f"removed {tmp} (left by an interrupted fetch)")
+
+
+def plan_text(plans: dict[str, list[Request]], needs: Needs, skipped_future: int = 0) -> str:
+    """The --dry-run table: per source files, messages (or chunks), bytes, what is present."""
+    lines = [
+        f"fetch plan: {needs.launch_s.size} launch days, leads {list(needs.leads_h)} h, "
+        f"flight {needs.flight_s / 3600:.2f} h, region lat {needs.region.lat_min:g}..."
+        f"{needs.region.lat_max:g} lon {needs.region.lon_min:g}..{needs.region.lon_max:g}"
+    ]
+    for name, reqs in plans.items():
+        todo = [r for r in reqs if not r.dest.exists()]
+        unit = "chunks" if name == "arco" else ("requests" if name == "cds" else "messages")
+        per = todo[0] if todo else (reqs[0] if reqs else None)
+        levels = (
+            f"{len(per.levels_hpa)} levels {per.levels_hpa[0]:g}-{per.levels_hpa[-1]:g} hPa"
+            if per
+            else ""
+        )
+        lines.append(
+            f"  {name}: {len(reqs)} files ({len(reqs) - len(todo)} present, {len(todo)} to fetch), "
+            f"{sum(r.messages for r in todo)} {unit}, about "
+            f"{_size(sum(r.estimated_bytes for r in todo))}; {levels}"
+        )
+        present = sorted({iso(r.times_s[0])[:10] for r in reqs if r.dest.exists()})
+        if present:
+            lines.append(
+                f"    present: {', '.join(present[:8])}{' ...' if len(present) > 8 else ''}"
+            )
+    if skipped_future:
+        lines.append(
+            f"  not yet available (dissemination or archive latency): {skipped_future} files"
+        )
+    return "\n".join(lines)
+
+
+def _size(n: float) -> str:
+    for unit, k in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= k:
+            return f"{n / k:.1f} {unit}"
+    return f"{n:.0f} B"
+
+
+def download(requests: list[Request], rep, jobs: int, downloader: Downloader | None = None):
+    """Fetch ``requests`` with at most ``jobs`` at once; the first error stops the rest."""
+    total = sum(r.estimated_bytes for r in requests)
+    progress = ByteProgress(rep, total, "fetch")
+    dl = downloader or Downloader(progress=progress)
+    dl.progress = progress
+    done: list[Path] = []
+    with cf.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        futures = {pool.submit(source_module(r.source).fetch, r, dl): r for r in requests}
+        try:
+            for fut in cf.as_completed(futures):
+                fut.result()
+                done.append(futures[fut].dest)
+                rep.detail(f"wrote {futures[fut].dest}")
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+        finally:
+            progress.close()
+    return done, dl
+
+
+def _soundings(cfg, rep, day, dry_run, jobs) -> list[Path]:
+    try:
+        soundings = importlib.import_module("pipeline.fetch.soundings")
+    except ModuleNotFoundError as err:
+        if err.name in ("pipeline.fetch.soundings",):
+            raise DataError("soundings source not available") from None
+        raise
+    days = None if day is None else [day]
+    return soundings.run(cfg, rep, days=days, dry_run=dry_run, jobs=jobs)
+
+
+def run(
+    cfg,
+    rep,
+    what: tuple[str, ...] | None = None,
+    day: dt.date | None = None,
+    dry_run: bool = False,
+    jobs: int = 4,
+    now: dt.datetime | None = None,
+    with_config_days: bool = False,
+    downloader: Downloader | None = None,
+) -> list[Path]:
+    """Fetch what ``cfg``'s days (or ``day``) need; with ``now``, only what exists by then."""
+    t0 = time.monotonic()
+    what = tuple(
+        what or ("analysis", "forecast") + (("soundings",) if cfg.fetch.soundings != "none" else ())
+    )
+    bad = [w for w in what if w not in WHAT]
+    if bad:
+        raise InputError(f"fetch --what: unknown {bad}; expected some of {', '.join(WHAT)}")
+    needs = needs_of(cfg, day, with_config_days=with_config_days)
+    plans = plan_all(cfg, needs, what)
+    if "cds" in plans and not dry_run:
+        from pipeline.fetch.cds import check_key
+
+        check_key()
+    skipped = 0
+    if now is not None:
+        now_s = now.timestamp()
+        for name in plans:
+            plans[name], n = usable_now(plans[name], cfg, now_s)
+            skipped += n
+    rep.result(plan_text(plans, needs, skipped)) if dry_run else rep.info(
+        plan_text(plans, needs, skipped)
+    )
+    if dry_run:
+        if "soundings" in what:
+            _soundings(cfg, rep, day, True, jobs)
+        return []
+    todo = [r for reqs in plans.values() for r in reqs if not r.dest.exists()]
+    remove_temporaries([r for reqs in plans.values() for r in reqs], rep)
+    written, dl = download(todo, rep, jobs, downloader) if todo else ([], None)
+    if "soundings" in what:
+        written += _soundings(cfg, rep, day, False, jobs)
+    read = 0 if dl is None else dl.bytes_read
+    rep.info(f"fetch: {len(written)} files written, {_size(read)} downloaded")
+    update_manifest(
+        cfg,
+        "fetch",
+        timing_s=time.monotonic() - t0,
+        extra={
+            "sources": {
+                name: {
+                    "files": len(reqs),
+                    "fetched": sum(1 for r in todo if r.source == name),
+                    "url": reqs[0].urls[0].rsplit("/", 1)[0] if reqs else "",
+                }
+                for name, reqs in plans.items()
+            },
+            "bytes_downloaded": read,
+            "retrieved_utc": dt.datetime.now(dt.UTC).replace(microsecond=0).isoformat(),
+            "day": None if day is None else day.isoformat(),
+        },
+    )
+    return sorted(written)
+
+
+def fetch_usable(cfg, rep, day: dt.date | None, now: dt.datetime | None = None) -> list[Path]:
+    """`nightly --fetch`: every config day and ``day``, fetched as far as the data exist at
+    ``now`` (default: the clock): the newest runs disseminated, the analyses published."""
+    now = now or dt.datetime.now(dt.UTC)
+    rep.info(f"nightly --fetch: what exists at {now:%Y-%m-%d %H:%M} UTC")
+    return run(cfg, rep, what=("analysis", "forecast"), day=day, now=now, with_config_days=True)

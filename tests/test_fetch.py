@@ -1,0 +1,347 @@
+"""`fetch` against archives served on 127.0.0.1 by the tests (GFS GRIB2 + .idx, ECMWF open
+data GRIB2 + .index, an ARCO-like zarr store): plan, crop, files the stages read, faults."""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from pipeline.cli import main
+from pipeline.config import load_config
+from pipeline.coverage import forecast_inits_s
+from pipeline.errors import ConfigError, DataError
+from pipeline.fetch import command, ecmwf_open, era5, gfs
+from pipeline.fetch.cds import cds_request
+from pipeline.fetch.needs import needs_of
+from pipeline.report import Reporter
+from tests.conftest import ROOT, _toml_value
+from tests.fetch_servers import (
+    SHIFT,
+    serve,
+    tiny_analysis,
+    tiny_forecast,
+    write_archive,
+    write_zarr,
+)
+
+DAYS = {  # a few of the tiny world's days (2005), shifted by 20 years into the archives' spans
+    "history_start": dt.date(2025, 1, 10),
+    "history_end": dt.date(2025, 1, 13),
+    "campaign_start": dt.date(2025, 2, 1),
+    "campaign_end": dt.date(2025, 2, 2),
+}
+GFS_LEVELS = [p for p in gfs.LEVELS_HPA if p >= 20]
+ERA5_LEVELS = [p for p in era5.LEVELS_HPA if p >= 20]
+
+
+def tiny_config(path: Path, **sections) -> Path:
+    """configs/tiny.toml with the sections' keys replaced, written to ``path``."""
+    table = tomllib.loads((ROOT / "configs" / "tiny.toml").read_text())
+    table["data"] = {
+        "analysis": str(ROOT / "data_samples/tiny/analysis_*.nc"),
+        "forecast": str(ROOT / "data_samples/tiny/forecast_*.nc"),
+        "synthetic": True,
+    }
+    table["output"] = {"dir": str(path.parent / "out")}
+    for name, keys in sections.items():
+        table.setdefault(name, {}).update(keys)
+    lines = []
+    for name, keys in table.items():
+        lines.append(f"[{name}]")
+        lines += [
+            f"{k} = {_toml_value(k, str(v) if isinstance(v, dt.date) else v)}"
+            for k, v in keys.items()
+        ]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def fetch_config(folder: Path, url: str, arco: Path | None = None, **sections) -> Path:
+    """A config fetching the shifted tiny world from the test archives into ``folder``."""
+    fetch = {
+        "analysis": "arco",
+        "forecast": "gfs",
+        "half_width_deg": 4.0,
+        "gfs_url": f"{url}/gfs",
+        "ecmwf_url": f"{url}/ecmwf",
+        "arco_url": str(arco or folder / "no.zarr"),
+    } | sections.pop("fetch", {})
+    return tiny_config(
+        folder / "fetch.toml",
+        schedule=DAYS | sections.pop("schedule", {}),
+        data={
+            "analysis": str(folder / "data/analysis_*.nc"),
+            "forecast": str(folder / "data/forecast_*.nc"),
+            "synthetic": False,
+        },
+        fetch=fetch,
+        **sections,
+    )
+
+
+@pytest.fixture(autouse=True)
+def quick_backoff(monkeypatch):
+    """Retries wait 10 ms, not seconds."""
+    monkeypatch.setattr("pipeline.fetch.download.BACKOFF_S", 0.01)
+
+
+@pytest.fixture(scope="module")
+def archive(tmp_path_factory):
+    """The test archives: GFS files for the plan's runs, and the zarr store (once)."""
+    root = tmp_path_factory.mktemp("archive")
+    with serve(root) as (srv, url):
+        cfg = load_config(fetch_config(root / "probe", url))
+        runs = needs_of(cfg).forecast_runs(gfs.INIT_HOURS_UTC, gfs.STEP_S)
+        write_archive(root / "gfs", tiny_forecast(), "gfs", GFS_LEVELS, runs)
+        write_zarr(root / "arco.zarr", tiny_analysis(), ERA5_LEVELS)
+        yield root, srv, url
+
+
+def test_plan_is_the_coverage_rule():
+    """Runs are fc-LL of every (day, lead), steps bracket the flight, levels reach the top."""
+    cfg = load_config(ROOT / "configs" / "tiny.toml")
+    needs = needs_of(cfg, dt.date(2025, 2, 1))
+    reqs = gfs.plan(needs, cfg.fetch)
+    launch = needs.launch_s[0]
+    want = {
+        float(
+            forecast_inits_s(np.array([0.0, 6, 12, 18]) * 3600, np.array([launch - lead * 3600.0]))[
+                0
+            ]
+        )
+        for lead in cfg.schedule.forecast_leads_h
+    }
+    assert {r.times_s[0] for r in reqs} == want
+    for r in reqs:
+        lo, hi = launch - r.times_s[0], launch + needs.flight_s - r.times_s[0]
+        assert r.steps_s[0] <= lo < r.steps_s[0] + gfs.STEP_S
+        assert r.steps_s[-1] - gfs.STEP_S < hi <= r.steps_s[-1]
+        assert r.levels_hpa[0] == 1000 and r.levels_hpa[-1] == 20  # first above 25 km (25.5 hPa)
+        hh, fff = int(r.times_s[0] % 86400 // 3600), int(r.steps_s[0] // 3600)
+        assert r.urls[0].endswith(f"/atmos/gfs.t{hh:02d}z.pgrb2.0p25.f{fff:03d}")
+    assert 1.0 < needs.flight_s / 3600 < 3.0  # the slowest ascent (free_lift_min) to 25 km
+    with pytest.raises(ConfigError, match=r"50 hPa .*25000 m"):
+        ecmwf_open.plan(needs, cfg.fetch)
+    with pytest.raises(DataError, match=r"2005-.* outside the archive's span \(2021-01-01"):
+        gfs.plan(needs_of(cfg, dt.date(2005, 1, 10)), cfg.fetch)
+
+
+def test_fetch_gives_the_tiny_worlds_trajectories(archive, tmp_path, capsys):
+    """GFS messages by range + arco, cropped, 503s retried; build-db on the fetched files
+    equals build-db on the tiny world's own files; a second fetch downloads nothing."""
+    root, srv, url = archive
+    cfg_path = fetch_config(tmp_path, url, root / "arco.zarr")
+    srv.fail_first.update({"f066": 2, "f009.idx": 1})
+    srv.log.clear()
+    assert main(["fetch", "--config", str(cfg_path), "--jobs", "3", "-q"]) == 0
+    ranged = [p for p, r in srv.log if r]
+    assert ranged and all(".idx" not in p for p in ranged)
+    assert not [p for p, r in srv.log if not r and not p.endswith(".idx")]  # never whole files
+    files = sorted((tmp_path / "data").glob("*.nc"))
+    assert len(files) == 6 + len(
+        needs_of(load_config(cfg_path)).forecast_runs(gfs.INIT_HOURS_UTC, gfs.STEP_S)
+    )
+    with xr.open_dataset(files[-1]) as ds:  # cropped to site +- 4 deg: the tiny world's grid
+        assert ds.sizes["latitude"] == 8 and ds.sizes["longitude"] == 8
+        assert "/gfs.2025" in ds.attrs["source_url"] and "public domain" in ds.attrs["license"]
+    manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())["stages"]["fetch"]
+    assert manifest["sources"]["gfs"]["fetched"] == manifest["sources"]["gfs"]["files"]
+    assert main(["inspect", str(files[0]), str(files[-1]), "-q"]) == 0
+
+    srv.log.clear()
+    assert main(["fetch", "--config", str(cfg_path), "-q"]) == 0
+    assert srv.log == []
+
+    from pipeline.stages import build_db
+
+    rep = Reporter(-1)
+    build_db.run(load_config(cfg_path), rep)
+    tiny = tiny_config(
+        tmp_path / "tiny" / "tiny.toml", schedule={k: v.replace(year=2005) for k, v in DAYS.items()}
+    )
+    build_db.run(load_config(tiny), rep)
+    with (
+        xr.open_dataset(tmp_path / "out" / "trajectories.nc") as got,
+        xr.open_dataset(tmp_path / "tiny" / "out" / "trajectories.nc") as want,
+    ):
+        assert got.sizes == want.sizes and got.sizes["day"] == 6
+        np.testing.assert_array_equal(got["day"].values, want["day"].values + SHIFT)
+        for name in ("lat", "lon"):
+            # 16-bit GRIB packing of the winds (about 1e-3 m/s) over a 1.4-h ascent
+            np.testing.assert_allclose(got[name].values, want[name].values, atol=2e-4, rtol=0)
+
+
+def test_404_is_one_line_and_exit_2(archive, tmp_path, capsys):
+    root, srv, url = archive
+    cfg = fetch_config(tmp_path, url, fetch={"gfs_url": f"{url}/nowhere"})
+    assert main(["fetch", "--config", str(cfg), "--what", "forecast", "-q"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "HTTP 404" in err and "/nowhere/gfs.2025" in err
+    assert not list((tmp_path / "data").glob("*.nc"))
+
+
+def test_unreachable_host_and_bad_what(tmp_path, capsys):
+    cfg = fetch_config(tmp_path, "http://127.0.0.1:9")  # the discard port: nothing listens
+    assert (
+        main(["fetch", "--config", str(cfg), "--what", "forecast", "--day", "2025-02-01", "-q"])
+        == 2
+    )
+    err = capsys.readouterr().err.strip()
+    assert "cannot reach the host" in err and err.count("\n") == 0
+    assert main(["fetch", "--config", str(cfg), "--what", "clouds"]) == 2
+
+
+def test_dry_run_states_the_plan_and_changes_nothing(archive, tmp_path, capsys):
+    root, srv, url = archive
+    cfg = fetch_config(tmp_path, url, root / "arco.zarr")
+    srv.log.clear()
+    assert main(["fetch", "--config", str(cfg), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert srv.log == [] and not (tmp_path / "data").exists()
+    assert "arco: 6 files (0 present, 6 to fetch), 216 chunks" in out  # 9 h x 4 variables
+    assert "about 33.2 GB" in out  # whole 154 MB chunks, whatever the region
+    assert "26 levels 1000-20 hPa" in out
+
+
+def test_killed_fetch_resumes_to_the_same_files(archive, tmp_path):
+    """SIGKILL midway leaves no partial file in place; the next run completes it, with the
+    values and attributes (but the retrieval time) of an uninterrupted fetch."""
+    root, srv, url = archive
+    with serve(root, delay_s=0.05) as (_slow, slow_url):
+        cfg = fetch_config(tmp_path / "killed", slow_url)
+        args = [
+            sys.executable,
+            "-m",
+            "pipeline",
+            "fetch",
+            "--config",
+            str(cfg),
+            "--what",
+            "forecast",
+            "--jobs",
+            "2",
+            "-q",
+        ]
+        proc = subprocess.Popen(args, env=os.environ | {"PYTHONPATH": str(ROOT)})
+        data = tmp_path / "killed" / "data"
+        deadline = time.monotonic() + 60
+        while len(list(data.glob("*.nc"))) < 3 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        partial = sorted(data.glob("*.nc"))
+        for f in partial:  # every file in place is complete
+            xr.open_dataset(f).load().close()
+        assert 0 < len(partial) < 12
+        assert main(["fetch", "--config", str(cfg), "--what", "forecast", "-q"]) == 0
+    assert not list(data.glob(".*.tmp"))
+    whole = fetch_config(tmp_path / "whole", url)
+    assert main(["fetch", "--config", str(whole), "--what", "forecast", "-q"]) == 0
+    names = sorted(p.name for p in data.glob("*.nc"))
+    assert names == sorted(p.name for p in (tmp_path / "whole" / "data").glob("*.nc"))
+    for name in names:
+        with (
+            xr.open_dataset(data / name) as a,
+            xr.open_dataset(tmp_path / "whole" / "data" / name) as b,
+        ):
+            xr.testing.assert_identical(a.drop_attrs(), b.drop_attrs())
+            skip = {"retrieved_utc", "history", "source_url"}
+            assert {k: v for k, v in a.attrs.items() if k not in skip} == {
+                k: v for k, v in b.attrs.items() if k not in skip
+            }
+
+
+def test_ecmwf_open_values_are_the_tiny_worlds(archive, tmp_path):
+    """ECMWF open-data layout and .index: the fetched run holds the tiny world's values on
+    the 13 levels to 50 hPa (top lowered to 20 km, below the 50 hPa level)."""
+    root, srv, url = archive
+    day = dt.date(2025, 2, 1)
+    cfg_path = fetch_config(
+        tmp_path,
+        url,
+        fetch={"forecast": "ecmwf-open"},
+        stats={"altitude_top_m": 20000.0},
+        target={"altitude_min_m": 18000.0, "altitude_max_m": 19500.0},
+    )
+    cfg = load_config(cfg_path)
+    runs = needs_of(cfg, day).forecast_runs(ecmwf_open.INIT_HOURS_UTC, ecmwf_open.STEP_S)
+    fc = tiny_forecast()
+    write_archive(root / "ecmwf", fc, "ecmwf", list(ecmwf_open.LEVELS_HPA), runs)
+    assert (
+        main(["fetch", "--config", str(cfg_path), "--what", "forecast", "--day", str(day), "-q"])
+        == 0
+    )
+    from pipeline.io.readers import open_forecast
+
+    got = open_forecast(str(tmp_path / "data" / "forecast_ecmwf_*.nc")).load()
+    assert got.sizes["init"] == len(runs) and got.sizes["level"] == 13
+    want = fc.sel(
+        init=got["init"], step=got["step"], level=got["level"], lat=got["lat"], lon=got["lon"]
+    )
+    have = np.isfinite(got["u"].values)  # each run holds its own steps of the union
+    assert have.any(axis=(2, 3, 4)).sum() == sum(len(s) for s in runs.values())
+    for name, tol in (("u", 2e-3), ("v", 2e-3), ("t", 2e-3), ("zg", 0.3)):
+        np.testing.assert_allclose(got[name].values[have], want[name].values[have], atol=tol)
+
+
+def test_cds_request_and_missing_key(tmp_path, monkeypatch, capsys):
+    """The request cdsapi is given (tested as built: no CDS endpoint runs here), and a
+    missing key is one line naming where it goes."""
+    cfg = load_config(
+        tiny_config(
+            tmp_path / "c.toml",
+            schedule=DAYS,
+            fetch={"analysis": "cds", "forecast": "none"},
+            data={
+                "analysis": str(tmp_path / "d/analysis_*.nc"),
+                "forecast": str(tmp_path / "d/forecast_*.nc"),
+            },
+        )
+    )
+    (req,) = command.plan_all(cfg, needs_of(cfg, dt.date(2025, 2, 1)), ("analysis",))["cds"]
+    body = cds_request(req)
+    assert body["day"] == ["01"] and body["month"] == ["02"] and body["year"] == ["2025"]
+    assert body["time"] == [f"{h:02d}:00" for h in range(0, 9)]  # 06 UTC - 6 h .. end of ascent
+    assert body["area"] == [43.93, 5.7, 35.93, 13.7]
+    assert body["pressure_level"][0] == "1000" and body["pressure_level"][-1] == "20"
+    monkeypatch.setenv("HOME", str(tmp_path))
+    monkeypatch.delenv("CDSAPI_URL", raising=False)
+    monkeypatch.delenv("CDSAPI_KEY", raising=False)
+    monkeypatch.delenv("CDSAPI_RC", raising=False)
+    assert main(["fetch", "--config", str(cfg.path), "--day", "2025-02-01"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "~/.cdsapirc" in err[0] and "CDSAPI_KEY" in err[0]
+
+
+def test_soundings_source_absent_is_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "pipeline.fetch.soundings", None)  # as if not installed
+    cfg = fetch_config(tmp_path, "http://127.0.0.1:9")
+    assert main(["fetch", "--config", str(cfg), "--what", "soundings"]) == 2
+    assert "soundings source not available" in capsys.readouterr().err
+
+
+def test_nightly_fetch_takes_what_is_usable_now(archive, tmp_path):
+    """At 20 UTC on the day before launch the runs up to 12 UTC are usable (6-h delay), the
+    analyses of the launch day are not: fetch takes the rest and says so."""
+    root, srv, url = archive
+    cfg = load_config(fetch_config(tmp_path, url, root / "arco.zarr"))
+    now = dt.datetime(2025, 1, 31, 20, tzinfo=dt.UTC)
+    rep = Reporter(-1)
+    written = command.fetch_usable(cfg, rep, dt.date(2025, 2, 1), now=now)
+    inits = sorted(
+        xr.open_dataset(p)["init_time"].values[0] for p in written if "forecast" in p.name
+    )
+    assert inits and max(inits) == np.datetime64("2025-01-31T12:00")
+    assert not any("20250201" in p.name for p in written if "analysis" in p.name)
