@@ -345,3 +345,39 @@ def test_nightly_fetch_takes_what_is_usable_now(archive, tmp_path):
     )
     assert inits and max(inits) == np.datetime64("2025-01-31T12:00")
     assert not any("20250201" in p.name for p in written if "analysis" in p.name)
+
+
+def test_idx_fields_of_one_message_share_its_bytes():
+    """wgrib2 lists the fields of a two-field message as n.1 and n.2 at one offset: both get
+    the whole message, and it is read once."""
+    from pipeline.fetch.grib import byte_ranges, parse_idx
+
+    inv = parse_idx(
+        "1:0:d=2026110912:HGT:250 mb:6 hour fcst:\n"
+        "2.1:100:d=2026110912:UGRD:250 mb:6 hour fcst:\n"
+        "2.2:100:d=2026110912:VGRD:250 mb:6 hour fcst:\n"
+        "3:900:d=2026110912:TMP:250 mb:6 hour fcst:\n"
+        "4:1500:d=2026110912:RH:250 mb:6 hour fcst:\n"
+        "5:2000:d=2026110912:UGRD:200 mb:6 hour fcst:\n"
+    )
+    by = {(m.variable, m.level_hpa): m for m in inv}
+    assert (by[("UGRD", 250.0)].offset, by[("UGRD", 250.0)].length) == (100, 800)
+    assert by[("VGRD", 250.0)].length == 800 and by[("UGRD", 200.0)].length is None
+    chosen = sorted(
+        {m.offset: m for m in inv if m.variable != "RH"}.values(), key=lambda m: m.offset
+    )
+    assert byte_ranges(chosen) == [(0, 1499), (2000, None)]
+
+
+def test_nightly_fetch_then_decisions_for_the_day(archive, tmp_path, capsys):
+    """`nightly --fetch --day D` against the local archives: fetch, then the nightly stages
+    write D's decisions."""
+    root, srv, url = archive
+    cfg = fetch_config(tmp_path, url, root / "arco.zarr")
+    assert main(["nightly", "--config", str(cfg), "--fetch", "--day", "2025-02-02", "-q"]) == 0
+    import pandas as pd
+
+    decisions = pd.read_csv(tmp_path / "out" / "decisions.csv")
+    today = decisions[decisions["day"].str.startswith("2025-02-02")]
+    assert sorted(today["lead_h"]) == [6, 18, 30, 42, 54, 66]
+    assert set(today["decision"]) <= {"confirm", "board", "stop", "no-data"}

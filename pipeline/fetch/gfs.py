@@ -28,9 +28,11 @@ LEVELS_HPA = (
     250, 200, 150, 100, 70, 50, 40, 30, 20, 15, 10, 7, 5, 3, 2, 1,
 )  # fmt: skip
 VARIABLES = ("UGRD", "VGRD", "TMP", "HGT")
-MESSAGE_BYTES = {0.25: 600_000, 0.5: 160_000}
-"""Typical size of one global upper-air message (GFS pgrb2, complex packing) [bytes]: an
-estimate for --dry-run; the download reads the real sizes from the inventories."""
+MESSAGE_BYTES = {0.25: 850_000, 0.5: 212_000}
+"""Typical size of one global upper-air message [bytes], for --dry-run (the download reads
+the real sizes from the inventories): a real 1-degree inventory (gfs.t12z.pgrb2.1p00.f000,
+9 Nov 2026) has UGRD and VGRD at 250 mb of 52 748 and 54 083 bytes; times the point
+count, 16 at 0.25 degrees and 4 at 0.5."""
 
 
 def file_url(base: str, init_s: float, step_s: float, resolution_deg: float, atmos=True) -> str:

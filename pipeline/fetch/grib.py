@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import datetime as dt
 import json
+import tempfile
 import threading
 
 import numpy as np
@@ -37,7 +38,9 @@ class Message:
 
 
 def parse_idx(text: str) -> list[Message]:
-    """A wgrib2 inventory (GFS ``.idx``: ``n:offset:d=YYYYMMDDHH:VAR:LEVEL:FCST:``)."""
+    """A wgrib2 inventory (GFS ``.idx``: ``n:offset:d=YYYYMMDDHH:VAR:LEVEL:FCST:``); fields
+    ``n.1``, ``n.2`` of one message share its offset, and a message ends at the next
+    distinct offset (the last at the end of the file)."""
     rows = []
     for line in text.splitlines():
         parts = line.split(":")
@@ -46,12 +49,12 @@ def parse_idx(text: str) -> list[Message]:
         level = parts[4].strip()
         hpa = float(level[:-3]) if level.endswith(" mb") else None
         rows.append((int(parts[1]), parts[3].strip(), hpa))
-    rows.sort()
-    ends = [o for o, _, _ in rows[1:]] + [None]
-    return [
-        Message(var, hpa, off, None if end is None else end - off)
-        for (off, var, hpa), end in zip(rows, ends, strict=True)
-    ]
+    offsets = np.unique([o for o, _, _ in rows])
+    out = []
+    for off, var, hpa in rows:
+        k = np.searchsorted(offsets, off, side="right")
+        out.append(Message(var, hpa, off, int(offsets[k] - off) if k < offsets.size else None))
+    return out
 
 
 def parse_index(text: str) -> list[Message]:
@@ -79,7 +82,7 @@ def select(inventory: list[Message], request: Request, url: str) -> list[Message
             if (var, lev) not in have:
                 raise DataError(f"{url}: inventory has no message {var} at {lev:g} hPa")
             out.append(have[(var, lev)])
-    return sorted(out, key=lambda m: m.offset)
+    return sorted({m.offset: m for m in out}.values(), key=lambda m: m.offset)
 
 
 def byte_ranges(messages: list[Message]) -> list[tuple[int, int | None]]:
@@ -94,46 +97,39 @@ def byte_ranges(messages: list[Message]) -> list[tuple[int, int | None]]:
     return [tuple(r) for r in ranges]
 
 
-def split_messages(blob: bytes) -> list[bytes]:
-    """GRIB messages of a byte string (each starts with b"GRIB", edition 2 length in octets
-    9-16, edition 1 in octets 5-7)."""
-    out, pos = [], 0
-    while (pos := blob.find(b"GRIB", pos)) >= 0:
-        edition = blob[pos + 7]
-        if edition == 2:
-            n = int.from_bytes(blob[pos + 8 : pos + 16], "big")
-        else:
-            n = int.from_bytes(blob[pos + 4 : pos + 7], "big")
-        out.append(blob[pos : pos + n])
-        pos += n
+def decode_cropped(blob: bytes, region: Region, where: str):
+    """Every field of the GRIB messages in ``blob`` (several fields per message too) as
+    (shortName, level [hPa], lat ascending, lon ascending in [-180, 180), values (lat, lon)),
+    cropped to ``region``; regular lat-lon grids only."""
+    import eccodes
+
+    eccodes.codes_grib_multi_support_on()
+    out = []
+    with tempfile.TemporaryFile() as fh:
+        fh.write(blob)
+        fh.seek(0)
+        while (h := eccodes.codes_grib_new_from_file(fh)) is not None:
+            try:
+                out.append(_field(h, region, where))
+            finally:
+                eccodes.codes_release(h)
     return out
 
 
-def decode_cropped(message: bytes, region: Region, where: str):
-    """(shortName, level [hPa], lat (ascending), lon (ascending, [-180, 180)), values
-    (lat, lon)) of one regular lat-lon GRIB message, cropped to ``region``."""
+def _field(h, region: Region, where: str):
     import eccodes
 
-    h = eccodes.codes_new_from_message(message)
-    try:
-        get = lambda k: eccodes.codes_get(h, k)  # noqa: E731
-        if (
-            get("gridType") != "regular_ll"
-            or get("jPointsAreConsecutive")
-            or get("iScansNegatively")
-        ):
-            raise DataError(f"{where}: not a regular lat-lon grid scanned west to east")
-        ni, nj = get("Ni"), get("Nj")
-        lat = np.linspace(
-            get("latitudeOfFirstGridPointInDegrees"), get("latitudeOfLastGridPointInDegrees"), nj
-        )
-        lon = get("longitudeOfFirstGridPointInDegrees") + np.arange(ni) * get(
-            "iDirectionIncrementInDegrees"
-        )
-        values = eccodes.codes_get_values(h).reshape(nj, ni)
-        name, level = get("shortName"), float(get("level"))
-    finally:
-        eccodes.codes_release(h)
+    get = lambda k: eccodes.codes_get(h, k)  # noqa: E731
+    if get("gridType") != "regular_ll" or get("jPointsAreConsecutive") or get("iScansNegatively"):
+        raise DataError(f"{where}: not a regular lat-lon grid scanned west to east")
+    ni, nj = get("Ni"), get("Nj")
+    lat = np.linspace(
+        get("latitudeOfFirstGridPointInDegrees"), get("latitudeOfLastGridPointInDegrees"), nj
+    )
+    lon = get("longitudeOfFirstGridPointInDegrees") + np.arange(ni) * get(
+        "iDirectionIncrementInDegrees"
+    )
+    values = eccodes.codes_get_values(h).reshape(nj, ni)
     lon = (lon + 180.0) % 360.0 - 180.0
     eps = 1e-6
     rows = np.flatnonzero((lat >= region.lat_min - eps) & (lat <= region.lat_max + eps))
@@ -141,7 +137,7 @@ def decode_cropped(message: bytes, region: Region, where: str):
     if rows.size < 2 or cols.size < 2:
         raise DataError(f"{where}: the grid holds less than 2x2 points of the region {region}")
     rows, cols = rows[np.argsort(lat[rows])], cols[np.argsort(lon[cols])]
-    return name, level, lat[rows], lon[cols], values[np.ix_(rows, cols)]
+    return get("shortName"), float(get("level")), lat[rows], lon[cols], values[np.ix_(rows, cols)]
 
 
 def fetch_run(
@@ -161,8 +157,9 @@ def fetch_run(
         url, inventory = inventory_of(dl, url)
         wanted = select(inventory, request, url)
         for start, end in byte_ranges(wanted):
-            for msg in split_messages(dl.get(url, start, end)):
-                name, level, lat, lon, values = decode_cropped(msg, request.region, url)
+            for name, level, lat, lon, values in decode_cropped(
+                dl.get(url, start, end), request.region, url
+            ):
                 grid = grid or (lat, lon)
                 if lat.shape != grid[0].shape or lon.shape != grid[1].shape:
                     raise DataError(f"{url}: message {name} {level:g} hPa on another grid")
