@@ -219,7 +219,8 @@ def test_killed_fetch_resumes_to_the_same_files(archive, tmp_path):
     """SIGKILL midway leaves no partial file in place; the next run completes it, with the
     values and attributes (but the retrieval time) of an uninterrupted fetch."""
     root, srv, url = archive
-    with serve(root, delay_s=0.05) as (_slow, slow_url):
+    one_day = ["--what", "forecast", "--day", "2025-01-13"]  # 6 runs, 12 GRIB files
+    with serve(root, delay_s=0.2) as (_slow, slow_url):
         cfg = fetch_config(tmp_path / "killed", slow_url)
         args = [
             sys.executable,
@@ -228,8 +229,7 @@ def test_killed_fetch_resumes_to_the_same_files(archive, tmp_path):
             "fetch",
             "--config",
             str(cfg),
-            "--what",
-            "forecast",
+            *one_day,
             "--jobs",
             "2",
             "-q",
@@ -237,18 +237,18 @@ def test_killed_fetch_resumes_to_the_same_files(archive, tmp_path):
         proc = subprocess.Popen(args, env=os.environ | {"PYTHONPATH": str(ROOT)})
         data = tmp_path / "killed" / "data"
         deadline = time.monotonic() + 60
-        while len(list(data.glob("*.nc"))) < 3 and time.monotonic() < deadline:
+        while len(list(data.glob("*.nc"))) < 2 and time.monotonic() < deadline:
             time.sleep(0.05)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
         partial = sorted(data.glob("*.nc"))
         for f in partial:  # every file in place is complete
             xr.open_dataset(f).load().close()
-        assert 0 < len(partial) < 12
-        assert main(["fetch", "--config", str(cfg), "--what", "forecast", "-q"]) == 0
+        assert 0 < len(partial) < 6
+        assert main(["fetch", "--config", str(cfg), *one_day, "-q"]) == 0
     assert not list(data.glob(".*.tmp"))
     whole = fetch_config(tmp_path / "whole", url)
-    assert main(["fetch", "--config", str(whole), "--what", "forecast", "-q"]) == 0
+    assert main(["fetch", "--config", str(whole), *one_day, "-q"]) == 0
     names = sorted(p.name for p in data.glob("*.nc"))
     assert names == sorted(p.name for p in (tmp_path / "whole" / "data").glob("*.nc"))
     for name in names:
@@ -332,21 +332,6 @@ def test_soundings_source_absent_is_one_line(tmp_path, capsys, monkeypatch):
     assert "soundings source not available" in capsys.readouterr().err
 
 
-def test_nightly_fetch_takes_what_is_usable_now(archive, tmp_path):
-    """At 20 UTC on the day before launch the runs up to 12 UTC are usable (6-h delay), the
-    analyses of the launch day are not: fetch takes the rest and says so."""
-    root, srv, url = archive
-    cfg = load_config(fetch_config(tmp_path, url, root / "arco.zarr"))
-    now = dt.datetime(2025, 1, 31, 20, tzinfo=dt.UTC)
-    rep = Reporter(-1)
-    written = command.fetch_usable(cfg, rep, dt.date(2025, 2, 1), now=now)
-    inits = sorted(
-        xr.open_dataset(p)["init_time"].values[0] for p in written if "forecast" in p.name
-    )
-    assert inits and max(inits) == np.datetime64("2025-01-31T12:00")
-    assert not any("20250201" in p.name for p in written if "analysis" in p.name)
-
-
 def test_idx_fields_of_one_message_share_its_bytes():
     """wgrib2 lists the fields of a two-field message as n.1 and n.2 at one offset: both get
     the whole message, and it is read once."""
@@ -370,10 +355,20 @@ def test_idx_fields_of_one_message_share_its_bytes():
 
 
 def test_nightly_fetch_then_decisions_for_the_day(archive, tmp_path, capsys):
-    """`nightly --fetch --day D` against the local archives: fetch, then the nightly stages
-    write D's decisions."""
+    """At 20 UTC the day before launch the runs to 12 UTC are usable (6-h delay) and the
+    launch day's analyses are not: fetch takes the rest. Later `nightly --fetch --day D`
+    (the clock is past 2025) completes the data and the nightly stages write D's decisions."""
     root, srv, url = archive
     cfg = fetch_config(tmp_path, url, root / "arco.zarr")
+    now = dt.datetime(2025, 1, 31, 20, tzinfo=dt.UTC)
+    written = command.fetch_usable(load_config(cfg), Reporter(-1), dt.date(2025, 2, 1), now=now)
+    inits = sorted(
+        xr.open_dataset(p)["init_time"].values[0] for p in written if "forecast" in p.name
+    )
+    assert inits and max(inits) == np.datetime64("2025-01-31T12:00")
+    assert not any(
+        "20250201" in p.name or "20250202" in p.name for p in written if "analysis" in p.name
+    )
     assert main(["nightly", "--config", str(cfg), "--fetch", "--day", "2025-02-02", "-q"]) == 0
     import pandas as pd
 
