@@ -307,6 +307,7 @@ def test_cds_request_and_missing_key(tmp_path, monkeypatch, capsys):
             data={
                 "analysis": str(tmp_path / "d/analysis_*.nc"),
                 "forecast": str(tmp_path / "d/forecast_*.nc"),
+                "synthetic": False,
             },
         )
     )
@@ -376,3 +377,18 @@ def test_nightly_fetch_then_decisions_for_the_day(archive, tmp_path, capsys):
     today = decisions[decisions["day"].str.startswith("2025-02-02")]
     assert sorted(today["lead_h"]) == [6, 18, 30, 42, 54, 66]
     assert set(today["decision"]) <= {"confirm", "board", "stop", "no-data"}
+
+
+def test_refuses_to_fetch_into_a_synthetic_world(capsys):
+    assert main(["fetch", "--config", str(ROOT / "configs" / "tiny.toml"), "--dry-run"]) == 2
+    assert "data.synthetic: expected false" in capsys.readouterr().err
+
+
+def test_progress_line_counts_bytes_and_time_left(monkeypatch):
+    from pipeline.report import ByteProgress
+
+    clock = iter([100.0, 110.0])
+    monkeypatch.setattr("pipeline.report.time.monotonic", lambda: next(clock))
+    bar = ByteProgress(Reporter(-1), 40e6, "fetch")
+    bar.add(10_000_000)  # 10 MB in 10 s: 1 MB/s, 30 MB left
+    assert bar.line().endswith("10.0/40.0 MB 1.0 MB/s eta   30 s")

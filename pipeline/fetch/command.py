@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from pipeline.coverage import iso
-from pipeline.errors import DataError, InputError
+from pipeline.errors import ConfigError, DataError, InputError
 from pipeline.fetch.download import Downloader
 from pipeline.fetch.needs import Needs, Request, needs_of
 from pipeline.io.manifest import update_manifest
@@ -163,6 +163,13 @@ def run(
     bad = [w for w in what if w not in WHAT]
     if bad:
         raise InputError(f"fetch --what: unknown {bad}; expected some of {', '.join(WHAT)}")
+    if jobs < 1:
+        raise InputError(f"fetch --jobs: expected at least 1, got {jobs}")
+    if cfg.data.synthetic:
+        raise ConfigError(
+            f"{cfg.path}: data.synthetic: expected false to fetch real archives into "
+            f"{cfg.data.analysis} and {cfg.data.forecast} (the readers refuse a mix)"
+        )
     needs = needs_of(cfg, day, with_config_days=with_config_days)
     plans = plan_all(cfg, needs, what)
     if "cds" in plans and not dry_run:
