@@ -360,7 +360,8 @@ def test_nightly_fetch_then_decisions_for_the_day(archive, tmp_path, capsys):
     launch day's analyses are not: fetch takes the rest. Later `nightly --fetch --day D`
     (the clock is past 2025) completes the data and the nightly stages write D's decisions."""
     root, srv, url = archive
-    cfg = fetch_config(tmp_path, url, root / "arco.zarr")
+    few = {"history_start": dt.date(2025, 1, 12), "campaign_start": dt.date(2025, 2, 2)}
+    cfg = fetch_config(tmp_path, url, root / "arco.zarr", schedule=few)
     now = dt.datetime(2025, 1, 31, 20, tzinfo=dt.UTC)
     written = command.fetch_usable(load_config(cfg), Reporter(-1), dt.date(2025, 2, 1), now=now)
     inits = sorted(
@@ -392,3 +393,11 @@ def test_progress_line_counts_bytes_and_time_left(monkeypatch):
     bar = ByteProgress(Reporter(-1), 40e6, "fetch")
     bar.add(10_000_000)  # 10 MB in 10 s: 1 MB/s, 30 MB left
     assert bar.line().endswith("10.0/40.0 MB 1.0 MB/s eta   30 s")
+
+
+def test_a_run_not_yet_disseminated_is_one_line(tmp_path, capsys):
+    cfg = fetch_config(tmp_path, "http://127.0.0.1:9")
+    tomorrow = dt.date.today() + dt.timedelta(days=1)
+    assert main(["fetch", "--config", str(cfg), "--what", "forecast", "--day", str(tomorrow)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "is not in the archive yet" in err and "6 h after its init" in err

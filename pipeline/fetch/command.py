@@ -44,22 +44,37 @@ def plan_all(cfg, needs: Needs, what) -> dict[str, list[Request]]:
     return plans
 
 
-def usable_now(requests: list[Request], cfg, now_s: float) -> tuple[list[Request], int]:
-    """The requests whose data exist at ``now_s``: forecast runs disseminated (init +
-    dissemination_delay_h), analysis days within the archive's latency. And how many not."""
+def available_at(request: Request, cfg) -> float:
+    """When ``request``'s data exist [s since 1970]: a forecast run dissemination_delay_h
+    after its init, an analysis day ERA5's latency after its last hour."""
     from pipeline.fetch.era5 import LATENCY_S
 
-    delay_s = cfg.fetch.dissemination_delay_h * 3600.0
-    keep = [
-        r
-        for r in requests
-        if (
-            r.times_s[0] + delay_s <= now_s
-            if r.kind == "forecast"
-            else max(r.times_s) + LATENCY_S <= now_s
-        )
-    ]
+    if request.kind == "forecast":
+        return request.times_s[0] + cfg.fetch.dissemination_delay_h * 3600.0
+    return max(request.times_s) + LATENCY_S
+
+
+def usable_now(requests: list[Request], cfg, now_s: float) -> tuple[list[Request], int]:
+    """The requests whose data exist at ``now_s``, and how many do not yet."""
+    keep = [r for r in requests if available_at(r, cfg) <= now_s]
     return keep, len(requests) - len(keep)
+
+
+def check_published(plans: dict[str, list[Request]], cfg, now_s: float) -> None:
+    """DataError naming the first request whose data do not exist yet (a day in the future)."""
+    for name, reqs in plans.items():
+        late = [r for r in reqs if available_at(r, cfg) > now_s]
+        if late:
+            first = min(late, key=lambda r: r.times_s[0])
+            if first.kind == "forecast":
+                what = f"run {iso(first.times_s[0])}"
+                why = f"a run is usable {cfg.fetch.dissemination_delay_h:g} h after its init"
+            else:
+                what, why = f"analysis {iso(max(first.times_s))}", "ERA5 is about 5 days behind"
+            raise DataError(
+                f"{name}: {what} is not in the archive yet (from {iso(available_at(first, cfg))}"
+                f": {why}); `nightly --fetch` takes what exists"
+            )
 
 
 def remove_temporaries(requests: list[Request], rep) -> None:
@@ -177,8 +192,10 @@ def run(
 
         check_key()
     skipped = 0
-    if now is not None:
-        now_s = now.timestamp()
+    if now is None and not dry_run:
+        check_published(plans, cfg, time.time())
+    else:
+        now_s = time.time() if now is None else now.timestamp()
         for name in plans:
             plans[name], n = usable_now(plans[name], cfg, now_s)
             skipped += n
