@@ -401,3 +401,42 @@ def test_a_run_not_yet_disseminated_is_one_line(tmp_path, capsys):
     assert main(["fetch", "--config", str(cfg), "--what", "forecast", "--day", str(tomorrow)]) == 2
     err = capsys.readouterr().err.strip()
     assert "is not in the archive yet" in err and "6 h after its init" in err
+
+
+def test_cds_delivery_is_cropped_to_the_rules_hours(tmp_path, monkeypatch):
+    """What the CDS delivers for the request (a file in its 2024 netCDF naming, written here
+    by a stand-in for cdsapi.Client.retrieve) goes through the readers into the day's file,
+    keeping the coverage rule's hours only."""
+    import types
+
+    from pipeline.io.readers import open_analysis
+    from pipeline.io.writers import write_era5_analysis
+    from tests.fetch_servers import on_levels
+
+    day = dt.date(2025, 1, 12)
+    an = on_levels(tiny_analysis().sel(time=str(day)), ERA5_LEVELS)  # 00..09 UTC delivered
+    asked = []
+
+    class Client:
+        def __init__(self, url=None, key=None, quiet=False):
+            asked.append(url)
+
+        def retrieve(self, dataset, request, target):
+            asked.append((dataset, request))
+            write_era5_analysis(an, target, naming="new", pack=True)
+
+    monkeypatch.setitem(sys.modules, "cdsapi", types.SimpleNamespace(Client=Client))
+    monkeypatch.setenv("CDSAPI_URL", "https://cds.example/api")
+    monkeypatch.setenv("CDSAPI_KEY", "test-key")
+    cfg = fetch_config(tmp_path, "http://127.0.0.1:9", fetch={"analysis": "cds"})
+    assert main(["fetch", "--config", str(cfg), "--what", "analysis", "--day", str(day), "-q"]) == 0
+    dataset, request = asked[1]
+    assert dataset == "reanalysis-era5-pressure-levels" and request["day"] == ["12"]
+    got = open_analysis(str(tmp_path / "data" / "analysis_era5_20250112.nc")).load()
+    want = an.sel(time=got["time"])
+    assert got.sizes["time"] == 9 and str(got["time"].values[-1])[:13] == "2025-01-12T08"
+    assert (
+        "Copernicus"
+        in xr.open_dataset(tmp_path / "data" / "analysis_era5_20250112.nc").attrs["license"]
+    )
+    np.testing.assert_allclose(got["u"].values, want["u"].values, atol=2e-3)
