@@ -17,7 +17,7 @@ import numpy as np
 from pipeline.atmosphere.standard import pressure_pa
 from pipeline.atmosphere.wind_field import to_seconds
 from pipeline.coverage import analysis_times_needed, forecast_steps_needed, iso
-from pipeline.days import all_days, altitude_grid, launch_time
+from pipeline.days import all_days, altitude_grid, launch_time, reference_ascent
 from pipeline.errors import ConfigError, DataError
 
 
@@ -84,12 +84,14 @@ def standard_altitude_m(p_hpa: float) -> float:
 
 def flight_duration_s(cfg) -> float:
     """The slowest ascent (free_lift_min) from the site to stats.altitude_top_m [s] (Eq. 11)."""
-    from pipeline.balloon.ascent import reference_profile, scale_factor
+    from pipeline.balloon.ascent import scale_factor
 
     b = cfg.balloon
-    grid = altitude_grid(cfg.stats, cfg.site.altitude_m)
-    t_h = reference_profile(b, grid, cfg.site.altitude_m).t_h_s
-    k = float(scale_factor(b.free_lift_min, b.reference_free_lift, b))
+    t_h = reference_ascent(cfg, altitude_grid(cfg.stats, cfg.site.altitude_m)).t_h_s
+    try:
+        k = float(scale_factor(b.free_lift_min, b.reference_free_lift, b))
+    except ValueError as err:
+        raise ConfigError(f"{cfg.path}: balloon: {err}") from None
     return float(np.ceil(np.nanmax(t_h) / min(k, 1.0)))
 
 
