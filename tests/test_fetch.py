@@ -356,28 +356,41 @@ def test_idx_fields_of_one_message_share_its_bytes():
 
 
 def test_nightly_fetch_then_decisions_for_the_day(archive, tmp_path, capsys):
-    """At 20 UTC the day before launch the runs to 12 UTC are usable (6-h delay) and the
-    launch day's analyses are not: fetch takes the rest. Later `nightly --fetch --day D`
-    (the clock is past 2025) completes the data and the nightly stages write D's decisions."""
+    """The real case, launch tomorrow: at 20 UTC the day before, the runs to 12 UTC are
+    usable (6-h delay) and the launch day's analyses are not; the nightly decides D from
+    them (outcome pending). Later `nightly --fetch --day D` (the clock is past 2025) takes
+    the rest and fills in the outcome without changing the decisions issued."""
+    import pandas as pd
+
     root, srv, url = archive
     few = {"history_start": dt.date(2025, 1, 12), "campaign_start": dt.date(2025, 2, 2)}
     cfg = fetch_config(tmp_path, url, root / "arco.zarr", schedule=few)
-    now = dt.datetime(2025, 1, 31, 20, tzinfo=dt.UTC)
-    written = command.fetch_usable(load_config(cfg), Reporter(-1), dt.date(2025, 2, 1), now=now)
+    day = dt.date(2025, 2, 2)
+    now = dt.datetime(2025, 2, 1, 20, tzinfo=dt.UTC)
+    written = command.fetch_usable(load_config(cfg), Reporter(-1), day, now=now)
     inits = sorted(
         xr.open_dataset(p)["init_time"].values[0] for p in written if "forecast" in p.name
     )
-    assert inits and max(inits) == np.datetime64("2025-01-31T12:00")
-    assert not any(
-        "20250201" in p.name or "20250202" in p.name for p in written if "analysis" in p.name
-    )
-    assert main(["nightly", "--config", str(cfg), "--fetch", "--day", "2025-02-02", "-q"]) == 0
-    import pandas as pd
+    assert inits and max(inits) == np.datetime64("2025-02-01T12:00")
+    assert not any("20250202" in p.name for p in written if "analysis" in p.name)
+    assert main(["nightly", "--config", str(cfg), "--day", str(day), "-q"]) == 0
 
-    decisions = pd.read_csv(tmp_path / "out" / "decisions.csv")
-    today = decisions[decisions["day"].str.startswith("2025-02-02")]
-    assert sorted(today["lead_h"]) == [6, 18, 30, 42, 54, 66]
-    assert set(today["decision"]) <= {"confirm", "board", "stop", "no-data"}
+    def today():
+        d = pd.read_csv(tmp_path / "out" / "decisions.csv", dtype=str, keep_default_na=False)
+        return d[d["day"].str.startswith(str(day))].set_index("lead_h").sort_index()
+
+    before = today()
+    issued = before[before["decision"] != "no-data"]
+    assert len(issued) >= 4 and set(issued["actual_success"]) == {"pending"}
+    assert before.loc["6", "decision"] == "no-data"  # its run (00 UTC on D) not yet usable
+
+    assert main(["nightly", "--config", str(cfg), "--fetch", "--day", str(day), "-q"]) == 0
+    after = today()
+    assert sorted(after.index, key=int) == ["6", "18", "30", "42", "54", "66"]
+    kept = after.loc[issued.index]
+    assert (kept["decision"] == issued["decision"]).all()
+    assert (kept["issued_at"] == issued["issued_at"]).all()
+    assert set(kept["actual_success"]) <= {"success", "failure"}
 
 
 def test_refuses_to_fetch_into_a_synthetic_world(capsys):
