@@ -125,12 +125,10 @@ def _size(n: float) -> str:
     return f"{n:.0f} B"
 
 
-def download(requests: list[Request], rep, jobs: int, downloader: Downloader | None = None):
+def download(requests: list[Request], rep, jobs: int):
     """Fetch ``requests`` with at most ``jobs`` at once; the first error stops the rest."""
-    total = sum(r.estimated_bytes for r in requests)
-    progress = ByteProgress(rep, total, "fetch")
-    dl = downloader or Downloader(progress=progress)
-    dl.progress = progress
+    progress = ByteProgress(rep, sum(r.estimated_bytes for r in requests), "fetch")
+    dl = Downloader(progress=progress)
     done: list[Path] = []
     with cf.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
         futures = {pool.submit(source_module(r.source).fetch, r, dl): r for r in requests}
@@ -168,7 +166,6 @@ def run(
     jobs: int = 4,
     now: dt.datetime | None = None,
     with_config_days: bool = False,
-    downloader: Downloader | None = None,
 ) -> list[Path]:
     """Fetch what ``cfg``'s days (or ``day``) need; with ``now``, only what exists by then."""
     t0 = time.monotonic()
@@ -199,16 +196,16 @@ def run(
         for name in plans:
             plans[name], n = usable_now(plans[name], cfg, now_s)
             skipped += n
-    rep.result(plan_text(plans, needs, skipped)) if dry_run else rep.info(
-        plan_text(plans, needs, skipped)
-    )
+    text = plan_text(plans, needs, skipped)
     if dry_run:
+        rep.result(text)
         if "soundings" in what:
             _soundings(cfg, rep, day, True, jobs)
         return []
+    rep.info(text)
     todo = [r for reqs in plans.values() for r in reqs if not r.dest.exists()]
     remove_temporaries([r for reqs in plans.values() for r in reqs], rep)
-    written, dl = download(todo, rep, jobs, downloader) if todo else ([], None)
+    written, dl = download(todo, rep, jobs) if todo else ([], None)
     if "soundings" in what:
         written += _soundings(cfg, rep, day, False, jobs)
     read = 0 if dl is None else dl.bytes_read
