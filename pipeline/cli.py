@@ -64,7 +64,11 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--config", required=True, help="TOML configuration file")
         p.add_argument("--out", help="output folder (overrides [output] dir)")
         if name == "fetch":  # fetch (DESIGN 4.5)
-            p.add_argument("--what", type=_what, help="analysis,forecast,soundings (default: set)")
+            p.add_argument(
+                "--what",
+                type=_what,
+                help="some of analysis,forecast,soundings (default: those [fetch] names)",
+            )
             p.add_argument("--dry-run", action="store_true", help="print the plan, change nothing")
             p.add_argument("--jobs", type=int, default=4, help="parallel downloads (default 4)")
         if name == "nightly":

@@ -89,7 +89,7 @@ def plan_text(plans: dict[str, list[Request]], needs: Needs, skipped_future: int
     """The --dry-run table: per source files, messages (or chunks), bytes, what is present."""
     lines = [
         f"fetch plan: {needs.launch_s.size} launch days, leads {list(needs.leads_h)} h, "
-        f"flight {needs.flight_s / 3600:.2f} h, region lat {needs.region.lat_min:g}..."
+        f"flight {needs.flight_s / 3600:.2f} h, region lat {needs.region.lat_min:g}.."
         f"{needs.region.lat_max:g} lon {needs.region.lon_min:g}..{needs.region.lon_max:g}"
     ]
     for name, reqs in plans.items():
