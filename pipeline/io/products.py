@@ -51,5 +51,8 @@ def read_decisions_csv(path: Path, required=()) -> pd.DataFrame:
     if missing:
         raise DataError(f"{path}: missing column(s) {', '.join(missing)}")
     df["decision"] = df["decision"].fillna("").astype(str)
+    for text in ("reason", "outcome_reason"):
+        if text in df:
+            df[text] = df[text].astype(object).fillna("").astype(str)
     df["actual_success"] = outcome_text(df["actual_success"]).to_numpy()
     return df
