@@ -107,10 +107,15 @@ def _number(value: float, width: int, digits: int) -> str:
     return f"{'none':>{width}}" if np.isnan(value) else f"{value:>{width}.{digits}f}"
 
 
-def run(cfg, rep, day: dt.date | None = None) -> list[Path]:
-    """The nightly job for ``day`` (default: the latest day the forecasts cover)."""
+def run(cfg, rep, day: dt.date | None = None, fetch: bool = False) -> list[Path]:
+    """The nightly job for ``day`` (default: the latest day the forecasts cover); with
+    ``fetch``, first the runs and analyses the config and ``day`` need that exist now."""
     t0 = time.monotonic()
     out = cfg.out_dir
+    if fetch:  # the fetch side (pipeline.fetch, DESIGN 4.5)
+        from pipeline.fetch.command import fetch_usable
+
+        fetch_usable(cfg, rep, day)
     with output_lock(out, rep, "nightly"):
         remove_temporaries(out, rep)
         n = len(standard_steps())

@@ -21,6 +21,7 @@ STAGES: dict[str, tuple[str, str]] = {
     "verify-sounding": ("pipeline.stages.verify_sounding", "predictions against a real ascent"),
     "hotair": ("pipeline.hotair.command", "hot-air balloon optimal trajectory planner"),
     "inspect": ("pipeline.io.inspect", "what the readers make of each file"),
+    "fetch": ("pipeline.fetch.command", "download what the config needs from public archives"),
 }
 
 
