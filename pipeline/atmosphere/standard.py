@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.constants import G0_M_S2, M_AIR_KG_MOL, R_DRY_AIR_J_KG_K, R_UNIVERSAL_J_MOL_K
+from pipeline.elementwise import as_float, exp, maximum, where
 
 R_EARTH_US76_M = 6_356_766.0
 """Earth radius used by US76 for geopotential altitude [m]."""
@@ -104,12 +105,12 @@ def das_a5(z_m) -> tuple[np.ndarray, np.ndarray]:
     z_m : altitude [m] (array or scalar). The temperature has a 3.6 K step at the tropopause
     (as printed); the pressure is continuous to 0.01 %.
     """
-    z = np.asarray(z_m, dtype=np.float64)
-    t_k = np.where(
+    z = as_float(z_m)
+    t_k = where(
         z < DAS_Z_INV_M,
         DAS_T_INV_K,
-        np.where(z < DAS_Z_TROP_M, DAS_T_SEA_K - 0.00651 * z, DAS_T_STRAT_K),
+        where(z < DAS_Z_TROP_M, DAS_T_SEA_K - 0.00651 * z, DAS_T_STRAT_K),
     )
-    troposphere = np.clip(8.966 - 0.0002025 * z, 0.0, None) ** 5.256
-    p_pa = np.where(z < DAS_Z_TROP_M, troposphere, DAS_P_TROP_PA * np.exp(1.69 - 0.000157 * z))
+    troposphere = maximum(8.966 - 0.0002025 * z, 0.0) ** 5.256
+    p_pa = where(z < DAS_Z_TROP_M, troposphere, DAS_P_TROP_PA * exp(1.69 - 0.000157 * z))
     return t_k, p_pa

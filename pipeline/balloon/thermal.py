@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.constants import M_HELIUM_KG_MOL, M_HYDROGEN_KG_MOL, R_UNIVERSAL_J_MOL_K
+from pipeline.elementwise import as_float, cbrt, maximum, where
 
 NU_G_THRESHOLD = 1.34681e8
 """Gr Pr above which the gas-side Nusselt number is turbulent, Eq. (A6) (read as 1e8)."""
@@ -48,17 +49,17 @@ class Gas:
 
     def conductivity_w_m_k(self, t_k):
         """Thermal conductivity [W m-1 K-1] at temperature t_k [K] (Eq. A2)."""
-        t = np.asarray(t_k, dtype=np.float64)
+        t = as_float(t_k)
         return self.conductivity_coef * t**1.5 / (t + self.sutherland_k)
 
     def viscosity_pa_s(self, t_k):
         """Dynamic viscosity [Pa s] at temperature t_k [K] (Eq. A4)."""
-        t = np.asarray(t_k, dtype=np.float64)
+        t = as_float(t_k)
         return self.viscosity_coef * t**1.5 / (t + self.sutherland_k)
 
     def ir_emissivity(self, t_k):
         """Infrared emissivity of the gas [-] at temperature t_k [K] (Eq. A8)."""
-        t = np.asarray(t_k, dtype=np.float64)
+        t = as_float(t_k)
         return self.ir_emissivity_coef * (self.ir_emissivity_scale_1_k * t) ** (
             self.ir_emissivity_exponent
         )
@@ -181,7 +182,7 @@ class HeatFluxes:
 def effective_optics(film: Film, gas_emissivity, gas_solar_absorptivity: float) -> dict:
     """Effective absorptivities and emissivities of film and gas, Das Eq. (7) [-]."""
     a_g = gas_solar_absorptivity
-    eps_g = np.asarray(gas_emissivity, dtype=np.float64)
+    eps_g = as_float(gas_emissivity)
     solar_den = 1.0 - film.solar_reflectivity * (1.0 - a_g)
     ir_den = 1.0 - film.ir_reflectivity * (1.0 - eps_g)
     return {
@@ -213,26 +214,26 @@ def convective_coefficients(
     vertical speed [m s-1] (forced convection only while rising), radius of the
     volume-equivalent sphere [m].
     """
-    t_f = np.asarray(film_temperature_k, dtype=np.float64)
-    t_g = np.asarray(gas_temperature_k, dtype=np.float64)
-    t_a = np.asarray(ambient_temperature_k, dtype=np.float64)
-    r = np.asarray(radius_m, dtype=np.float64)
+    t_f = as_float(film_temperature_k)
+    t_g = as_float(gas_temperature_k)
+    t_a = as_float(ambient_temperature_k)
+    r = as_float(radius_m)
     g = rad.gravity_m_s2
-    rho_a = np.asarray(ambient_density_kg_m3, dtype=np.float64)
+    rho_a = as_float(ambient_density_kg_m3)
     rho_g = ambient_pressure_pa * gas.molar_mass_kg_mol / (rad.gas_constant_j_mol_k * t_g)
     mu_a = air.viscosity_pa_s(t_a)
     mu_g = gas.viscosity_pa_s(t_g)
-    gr_a = g * rho_a**2 * np.abs(t_f - t_a) * r**3 / (t_a * mu_a**2)
-    gr_g = g * rho_g**2 * np.abs(t_g - t_f) * r**3 / (t_g * mu_g**2)
-    re = np.maximum(2.0 * np.asarray(vertical_speed_m_s) * r * rho_a / mu_a, 0.0)
+    gr_a = g * rho_a**2 * abs(t_f - t_a) * r**3 / (t_a * mu_a**2)
+    gr_g = g * rho_g**2 * abs(t_g - t_f) * r**3 / (t_g * mu_g**2)
+    re = maximum(2.0 * as_float(vertical_speed_m_s) * r * rho_a / mu_a, 0.0)
     volume_m3 = 4.0 / 3.0 * np.pi * r**3
-    nu_a1 = np.where(volume_m3 < VOLUME_CRITICAL_M3, 0.37, 0.74) * re**0.6
+    nu_a1 = where(volume_m3 < VOLUME_CRITICAL_M3, 0.37, 0.74) * re**0.6
     nu_a2 = 2.0 + 0.6 * (gr_a * air.prandtl) ** 0.25
-    nu_a = np.maximum(nu_a1, nu_a2)
+    nu_a = maximum(nu_a1, nu_a2)
     grpr_g = gr_g * gas.prandtl
-    nu_g = np.where(
+    nu_g = where(
         grpr_g > NU_G_THRESHOLD,
-        0.325 * np.cbrt(grpr_g),
+        0.325 * cbrt(grpr_g),
         2.5 * (2.0 + 0.6 * grpr_g**0.25),
     )
     ch_fa = nu_a * air.conductivity_w_m_k(t_a) / (2.0 * r)
@@ -258,10 +259,10 @@ def heat_fluxes(
 
     Arguments as in :func:`convective_coefficients`; the burner input is not included.
     """
-    t_f = np.asarray(film_temperature_k, dtype=np.float64)
-    t_g = np.asarray(gas_temperature_k, dtype=np.float64)
-    t_a = np.asarray(ambient_temperature_k, dtype=np.float64)
-    r = np.asarray(radius_m, dtype=np.float64)
+    t_f = as_float(film_temperature_k)
+    t_g = as_float(gas_temperature_k)
+    t_a = as_float(ambient_temperature_k)
+    r = as_float(radius_m)
     ch_fa, ch_gf = convective_coefficients(
         t_f,
         t_g,
@@ -313,11 +314,11 @@ def expansion_cooling_w(
     ratio = air.molar_mass_kg_mol / gas.molar_mass_kg_mol
     return (
         rad.gravity_m_s2
-        * np.asarray(gas_mass_kg)
-        * np.asarray(gas_temperature_k)
+        * as_float(gas_mass_kg)
+        * as_float(gas_temperature_k)
         * ratio
-        * np.asarray(vertical_speed_m_s)
-        / np.asarray(ambient_temperature_k)
+        * as_float(vertical_speed_m_s)
+        / as_float(ambient_temperature_k)
     )
 
 
@@ -346,5 +347,5 @@ def temperature_rates_k_s(
         air=air,
         rad=rad,
     )
-    dtg = (fluxes.gas_w - cooling + burner_w) / (np.asarray(gas_mass_kg) * gas.cp_j_kg_k)
+    dtg = (fluxes.gas_w - cooling + burner_w) / (as_float(gas_mass_kg) * gas.cp_j_kg_k)
     return dtf, dtg

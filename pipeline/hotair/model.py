@@ -22,6 +22,7 @@ from pipeline.balloon.thermal import (
     heat_fluxes,
     temperature_rates_k_s,
 )
+from pipeline.elementwise import as_float, cbrt
 
 STATE_NAMES = (
     "x_m",
@@ -77,71 +78,75 @@ class NonlinearModel:
 
     def wind_m_s(self, x_m, y_m, z_m):
         """Wind components U, V [m s-1] of the linear field, Eq. (9)."""
-        k = np.asarray(self.wind_gradient_1_s)
-        d = (x_m - self.wind_origin_m[0], y_m - self.wind_origin_m[1], z_m - self.wind_origin_m[2])
-        u = self.wind_u0_m_s + k[0, 0] * d[0] + k[0, 1] * d[1] + k[0, 2] * d[2]
-        v = self.wind_v0_m_s + k[1, 0] * d[0] + k[1, 1] * d[1] + k[1, 2] * d[2]
+        (k11, k12, k13), (k21, k22, k23) = self.wind_gradient_1_s
+        x0, y0, z0 = self.wind_origin_m
+        dx, dy, dz = x_m - x0, y_m - y0, z_m - z0
+        u = self.wind_u0_m_s + k11 * dx + k12 * dy + k13 * dz
+        v = self.wind_v0_m_s + k21 * dx + k22 * dy + k23 * dz
         return u, v
 
-    def fluxes(self, states):
-        """Heat fluxes [W] (Eqs. 5-6) and ambient values along states (..., 7)."""
-        s = np.asarray(states, dtype=np.float64)
-        t_a, p_a, rho_a = self.ambient(s[..., Z])
-        volume = self.volume_m3(s[..., TG], p_a)
-        radius = np.cbrt(3.0 * volume / (4.0 * np.pi))
+    def _fluxes(self, z, zdot, t_f, t_g):
+        """Heat fluxes [W] (Eqs. 5-6) and ambient values at one or many states."""
+        t_a, p_a, rho_a = self.ambient(z)
+        volume = self.volume_m3(t_g, p_a)
+        radius = cbrt(3.0 * volume / (4.0 * np.pi))
         q = heat_fluxes(
-            s[..., TF],
-            s[..., TG],
-            t_a,
-            p_a,
-            rho_a,
-            s[..., ZDOT],
-            radius,
-            gas=self.gas,
-            film=self.film,
-            rad=self.rad,
+            t_f, t_g, t_a, p_a, rho_a, zdot, radius, gas=self.gas, film=self.film, rad=self.rad
         )
         return q, t_a, p_a, rho_a, volume, radius
 
+    def fluxes(self, states):
+        """Heat fluxes [W] (Eqs. 5-6) and ambient values along states (..., 7)."""
+        _x, _y, z, zdot, t_f, t_g, _fuel = _columns(states)
+        return self._fluxes(z, zdot, t_f, t_g)
+
     def flux_targets(self, states):
         """Left-hand sides of Eq. (14): -q_f and -q_g + g m_g T_g z_dot / T_a [W]."""
-        s = np.asarray(states, dtype=np.float64)
-        q, t_a, *_ = self.fluxes(s)
-        cooling = expansion_cooling_w(
-            self.gas_mass_kg, s[..., TG], t_a, s[..., ZDOT], gas=self.gas, rad=self.rad
-        )
+        _x, _y, z, zdot, t_f, t_g, _fuel = _columns(states)
+        q, t_a, *_ = self._fluxes(z, zdot, t_f, t_g)
+        cooling = expansion_cooling_w(self.gas_mass_kg, t_g, t_a, zdot, gas=self.gas, rad=self.rad)
         return -q.film_w, -q.gas_w + cooling
 
     def rhs(self, states, burner_on):
-        """Time derivative of states (..., 7) with the burner on (1) or off (0), Eqs. 1-3, 8."""
-        s = np.asarray(states, dtype=np.float64)
-        on = np.asarray(burner_on, dtype=np.float64) * (s[..., FUEL] > 0.0)
-        q, t_a, p_a, rho_a, volume, radius = self.fluxes(s)
-        zdot = s[..., ZDOT]
-        m_tot = self.gas_mass_kg + self.film_mass_kg + self.payload_mass_kg + s[..., FUEL]
+        """Time derivative of states (..., 7) with the burner on (1) or off (0), Eqs. 1-3, 8.
+
+        One state (7,) is evaluated on Python floats (the time-stepping loops call it ~10^4
+        times), many at once as arrays: the same formulas.
+        """
+        x, y, z, zdot, t_f, t_g, fuel = _columns(states)
+        on = as_float(burner_on) * (fuel > 0.0)
+        q, t_a, p_a, rho_a, volume, radius = self._fluxes(z, zdot, t_f, t_g)
+        m_tot = self.gas_mass_kg + self.film_mass_kg + self.payload_mass_kg + fuel
         area = np.pi * radius**2
         g = self.rad.gravity_m_s2
         zddot = (
             g * (rho_a * volume - m_tot)
-            - 0.5 * rho_a * area * self.drag_coefficient * np.abs(zdot) * zdot
+            - 0.5 * rho_a * area * self.drag_coefficient * abs(zdot) * zdot
         ) / (m_tot + self.virtual_mass_coefficient * rho_a * volume)
         dtf, dtg = temperature_rates_k_s(
             q,
             on * self.burner_power_w,
             self.film_mass_kg,
             self.gas_mass_kg,
-            s[..., TG],
+            t_g,
             t_a,
             zdot,
             gas=self.gas,
             film=self.film,
             rad=self.rad,
         )
-        u, v = self.wind_m_s(s[..., X], s[..., Y], s[..., Z])
+        u, v = self.wind_m_s(x, y, z)
         gamma = self.drift_ratio
-        return np.stack(
-            [gamma * u, gamma * v, zdot, zddot, dtf, dtg, -on * self.fuel_rate_kg_s], axis=-1
-        )
+        rates = [gamma * u, gamma * v, zdot, zddot, dtf, dtg, -on * self.fuel_rate_kg_s]
+        if isinstance(z, float):
+            return np.array(rates)
+        return np.stack(np.broadcast_arrays(*rates), axis=-1)
+
+
+def _columns(states):
+    """The 7 state variables of states (..., 7): Python floats for one state, else arrays."""
+    s = np.asarray(states, dtype=np.float64)
+    return s.tolist() if s.ndim == 1 else [s[..., j] for j in range(len(STATE_NAMES))]
 
 
 @dataclass(frozen=True)

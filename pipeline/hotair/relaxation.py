@@ -9,9 +9,15 @@ exact for the linear part (J = blockdiag(A, -A^T)) and trapezoidal in the input.
 the boundary conditions X(0) = X0 and lambda(t_f) = F X(t_f) there are M N equations in
 M N unknowns.
 Newton's method linearises them; the Jacobian is block-banded (each interval couples only
-two neighbouring mesh points), so it is stored and solved as a band matrix (LAPACK gbsv),
-never as a dense MN x MN matrix. After each iteration the error measure of Sec. IV.B,
-err = sum |dY(j, k)| / scalv(j) / (M N), decides convergence.
+two neighbouring mesh points). By default its structure is used further ("condensed"):
+the interval blocks are block-diagonal (the costates do not see the states) and the input
+couples the states to lambda_6 only, so the Newton step is two linear recurrences with
+constant matrices, the costates backward from their 3 unknown end values and the states
+forward, each solved as a prefix scan by doubling (log2 M vectorised steps), and a 3 x 3
+solve of the end condition. It is exact; where the recurrence matrices grow too much over
+the mesh (modes far from stable) the band-matrix LU (LAPACK gbsv, "banded") is used
+instead, never a dense MN x MN matrix. After each iteration the error measure of
+Sec. IV.B, err = sum |dY(j, k)| / scalv(j) / (M N), decides convergence.
 
 A hard switch makes Newton cycle (the input jumps between mesh points from one iteration
 to the next); the switch is therefore smoothed, u = eta (1 - tanh((lambda_6 - lambda_s) / w)) / 2,
@@ -40,6 +46,8 @@ from pipeline.hotair.linear import (
 
 N_EQ = 2 * N_DYN
 """Unknowns per mesh point."""
+MAX_CONDENSED_GROWTH = 1e8
+"""Largest entry of exp(A h)^k and exp(A^T h)^k on the mesh for the condensed solve [-]."""
 DEFAULT_WIDTHS = (0.1, 0.01, 1e-3, 1e-4, 1e-5)
 """Smoothing widths of the switch, as fractions of |lambda_6 switching value|. lambda_6 stays
 within 0.05 of the switching value for ~100 s in the Sec. V case, so the last must be tiny."""
@@ -95,6 +103,14 @@ class _FiniteDifferences:
         self.rows, self.cols = _pattern(self.m)
         self.lower = int(np.max(self.rows - self.cols))
         self.upper = int(np.max(self.cols - self.rows))
+        self.state_powers = _doubling_powers(self.phi[:N_DYN, :N_DYN], self.m)
+        """exp(A h)^(2^d), d = 0, 1, ...: the states forward."""
+        self.costate_powers = _doubling_powers(expm(problem.a_dyn.T * self.h), self.m)
+        """exp(A^T h)^(2^d): the costates backward, lambda_k-1 = exp(A^T h) lambda_k."""
+        self.condensable = bool(
+            max(np.abs(pw).max() for pw in (*self.state_powers, *self.costate_powers))
+            < MAX_CONDENSED_GROWTH
+        )
 
     def residual(self, y, width):
         u, du = burner_input_w(y[:, LAMBDA6], self.p, width)
@@ -122,9 +138,36 @@ class _FiniteDifferences:
         blocks = np.concatenate([left, right], axis=2)
         return np.concatenate([np.ones(N_DYN), blocks.ravel(), np.ones(N_DYN), -np.ones(3)])
 
-    def solve(self, values, rhs, linear_solver: str):
+    def condensed_solve(self, du, rhs):
+        """The Newton step J dY = rhs by the two recurrences (module docstring), (M N,)."""
+        m = self.m
+        r0, rf = rhs[:N_DYN], rhs[-N_DYN:]
+        rk = rhs[N_DYN:-N_DYN].reshape(m - 1, N_EQ)
+        # costates, last point first: dlambda = L @ [c, 1] with c = dlambda_1..3(t_f) unknown
+        back = np.zeros((m, N_DYN, 4))
+        back[0, :3, :3] = np.eye(3)
+        back[0, 3:, 3] = rf[3:]
+        back[1:, :, 3] = -(rk[::-1, N_DYN:] @ self.costate_powers[0].T)
+        lam = _prefix_scan(self.costate_powers, back)[::-1]
+        # states forward, driven by the input's response to dlambda_6 (trapezoidal in u)
+        l6 = lam[:, LAMBDA6 - N_DYN, :]
+        drive = 0.5 * (du[:-1, None] * l6[:-1] + du[1:, None] * l6[1:])
+        fwd = np.zeros((m, N_DYN, 4))
+        fwd[0, :, 3] = r0
+        fwd[1:] = self.gamma_b[None, :N_DYN, None] * drive[:, None, :]
+        fwd[1:, :, 3] += rk[:, :N_DYN]
+        x = _prefix_scan(self.state_powers, fwd)
+        # end condition lambda_1..3(t_f) - x_1..3(t_f) = rf[:3]
+        c = np.linalg.solve(np.eye(3) - x[-1, :3, :3], rf[:3] + x[-1, :3, 3])
+        coef = np.append(c, 1.0)
+        return np.concatenate([x @ coef, lam @ coef], axis=1).ravel()
+
+    def solve(self, du, rhs, linear_solver: str):
+        if linear_solver == "condensed" and self.condensable:
+            return self.condensed_solve(du, rhs)
+        values = self.jacobian_values(du)
         size = self.m * N_EQ
-        if linear_solver == "banded":
+        if linear_solver in ("banded", "condensed"):
             ab = np.zeros((self.lower + self.upper + 1, size))
             ab[self.upper + self.rows - self.cols, self.cols] = values
             return solve_banded((self.lower, self.upper), ab, rhs, check_finite=False)
@@ -133,7 +176,29 @@ class _FiniteDifferences:
             return spsolve(mat, rhs)
         if linear_solver == "dense":  # the baseline the benchmark compares against
             return np.linalg.solve(mat.toarray(), rhs)
-        raise ValueError(f"linear_solver: expected banded, sparse or dense, got {linear_solver!r}")
+        raise ValueError(
+            f"linear_solver: expected condensed, banded, sparse or dense, got {linear_solver!r}"
+        )
+
+
+def _doubling_powers(e: np.ndarray, m: int) -> list[np.ndarray]:
+    """[E, E^2, E^4, ...] up to the largest power of two below m (by squaring)."""
+    powers = [e]
+    while 2 ** len(powers) < m:
+        powers.append(powers[-1] @ powers[-1])
+    return powers
+
+
+def _prefix_scan(powers, w: np.ndarray) -> np.ndarray:
+    """z_k = E z_k-1 + w_k with z_0 = w_0 for every k, by doubling: w (M, n, c) in place.
+
+    After step d, w_k = sum of E^(k-j) w_j over the 2^(d+1) last j <= k (Hillis-Steele).
+    """
+    shift = 1
+    for pw in powers:
+        w[shift:] = w[shift:] + pw @ w[:-shift]
+        shift *= 2
+    return w
 
 
 def initial_guess(problem: LinearProblem) -> np.ndarray:
@@ -148,13 +213,14 @@ def solve_relaxation(
     tol: float = 1e-8,
     widths=DEFAULT_WIDTHS,
     max_newton: int = 40,
-    linear_solver: str = "banded",
+    linear_solver: str = "condensed",
     guess: np.ndarray | None = None,
 ) -> RelaxationSolution:
     """Solve the boundary-value problem by relaxation with a sharpened smoothed switch.
 
     tol: convergence threshold of err (Sec. IV.B); a Newton step is halved until the scaled
-    residual decreases; linear_solver: "banded" (default), "sparse" or "dense".
+    residual decreases; linear_solver: "condensed" (default; "banded" where it does not
+    apply), "banded", "sparse" or "dense": the same Newton step by other linear algebra.
     """
     fd = _FiniteDifferences(problem)
     y = initial_guess(problem) if guess is None else np.array(guess, dtype=np.float64)
@@ -169,7 +235,7 @@ def solve_relaxation(
         e, du = fd.residual(y, width)
         merit = fd.merit(e, scalv)
         for _ in range(max_newton):
-            dy = fd.solve(fd.jacobian_values(du), -e, linear_solver).reshape(y.shape)
+            dy = fd.solve(du, -e, linear_solver).reshape(y.shape)
             err = float(np.mean(np.abs(dy) / scalv))
             history.append(err)
             alpha = 1.0
