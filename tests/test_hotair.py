@@ -18,7 +18,7 @@ from pipeline.hotair.linear import (
 )
 from pipeline.hotair.linearise import ScaledParams, fit_heat_fluxes, scale_params
 from pipeline.hotair.model import NonlinearModel, fly_schedule
-from pipeline.hotair.relaxation import solve_relaxation
+from pipeline.hotair.relaxation import _FiniteDifferences, solve_relaxation
 from pipeline.hotair.shooting import solve_shooting, terminal_position
 from tests.conftest import ROOT, run_cli
 
@@ -165,6 +165,37 @@ def test_banded_and_dense_newton_agree():
     b = solve_relaxation(pr, linear_solver="dense")
     assert a.iterations == b.iterations
     assert np.allclose(a.costates, b.costates, rtol=1e-8, atol=1e-6)
+
+
+def test_condensed_newton_step_equals_the_band_lu():
+    """The Newton step by the two prefix-scanned recurrences is the banded LU's, at a smooth
+    and at the sharpest switch; a strongly growing mode falls back to the band matrix."""
+    pr = problem(EQ32)
+    fd = _FiniteDifferences(pr)
+    assert fd.condensable
+    sol = solve_relaxation(pr, linear_solver="banded")
+    y = np.concatenate([sol.states, sol.costates], axis=1)  # lambda_6 crosses the switch
+    y += 1e-3 * np.abs(y).max(axis=0) * np.sin(np.arange(y.size).reshape(y.shape))
+    for frac in (0.1, 1e-5):
+        e, du = fd.residual(y, frac * abs(pr.lambda6_switch))
+        assert np.abs(du).max() > 0
+        band = fd.solve(du, -e, "banded")
+        condensed = fd.solve(du, -e, "condensed")
+        assert np.allclose(condensed, band, rtol=1e-9, atol=1e-9 * np.abs(band).max())
+    growing = NonlinearModel(wind_gradient_1_s=((0.03, 0.0, 0.005), (0.004, 0.03, 0.003)))
+    fd_growing = _FiniteDifferences(
+        build_linear_problem(
+            growing,
+            EQ32,
+            S0,
+            TARGET,
+            duration_s=1000.0,
+            mesh_step_s=1.0,
+            fuel_weight=1e-7,
+            max_vertical_speed_m_s=4.0,
+        )
+    )
+    assert not fd_growing.condensable  # exp(0.024 s-1 x 1000 s) > 1e8
 
 
 def test_wind_matrix_hurwitz():

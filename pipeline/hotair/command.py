@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
 from pipeline.errors import InputError
 from pipeline.hotair.config import HotAirConfig, load_hotair_config
@@ -19,7 +18,7 @@ from pipeline.hotair.linear import wind_matrix_eigenvalues
 from pipeline.hotair.linearise import ScaledParams
 from pipeline.hotair.model import STATE_NAMES, NonlinearModel, fly_schedule
 from pipeline.hotair.refine import Plan, PlannerSettings, plan_trajectory
-from pipeline.io.atomic import write_json_atomic, write_netcdf_atomic
+from pipeline.io.atomic import write_json_atomic, write_netcdf_arrays_atomic
 from pipeline.report import Reporter
 
 PARAM_NAMES = ("a1", "b1", "c1", "a2", "b2", "c2")
@@ -137,8 +136,11 @@ def summary_json(plan: Plan, eigenvalues, hurwitz: bool, runtime_s: float) -> di
     }
 
 
-def plan_dataset(plan: Plan, cfg: HotAirConfig) -> xr.Dataset:
-    """hotair.nc: nonlinear and linear states, input and costates of every run on the mesh."""
+def plan_netcdf(plan: Plan, cfg: HotAirConfig) -> tuple[dict, dict]:
+    """hotair.nc: nonlinear and linear states, input and costates of every run on the mesh.
+
+    Returns (variables: name -> (dims, values, attributes), global attributes).
+    """
     t = plan.runs[0].problem.t_s
     nl = np.stack([r.flight.states for r in plan.runs])
     lin = np.stack([r.solution.states for r in plan.runs])
@@ -202,15 +204,15 @@ def plan_dataset(plan: Plan, cfg: HotAirConfig) -> xr.Dataset:
         np.array([[getattr(r.params, k) for k in PARAM_NAMES] for r in plan.runs]),
         {"long_name": "scaled heat-flux parameters (Eq. 18)"},
     )
-    return xr.Dataset(
-        data,
-        coords={
-            "time": ("time", t, {"units": "s", "long_name": "time since start"}),
-            "run": np.arange(1, len(plan.runs) + 1),
-            "costate_index": np.arange(1, 7),
-            "param": list(PARAM_NAMES),
-        },
-        attrs={
+    coords = {
+        "time": (("time",), t, {"units": "s", "long_name": "time since start"}),
+        "run": (("run",), np.arange(1, len(plan.runs) + 1), {}),
+        "costate_index": (("costate_index",), np.arange(1, 7), {}),
+        "param": (("param",), np.array(PARAM_NAMES), {}),
+    }
+    return (
+        coords | data,
+        {
             "Conventions": "CF-1.8",
             "title": "hot-air balloon optimal trajectory plan",
             "source": "balloon-pipeline hotair (Das, Mukherjee & Cameron 2003)",
@@ -268,11 +270,10 @@ def run(config_path, rep: Reporter, out=None, schedule=None) -> list[Path]:
             f"run {k}: switches {np.round(r.solution.switch_times_s, 1).tolist()} s, "
             f"z mismatch {r.z_mismatch_m:.0f} m, {r.solution.iterations} iterations"
         )
-    ds = plan_dataset(plan, cfg)
     from pipeline.recording.hotair import write_hotair_recording
 
     rec_path = write_hotair_recording(out_dir / "recordings" / "hotair.rrd", plan)
-    nc_path = write_netcdf_atomic(ds, out_dir / "hotair.nc")
+    nc_path = write_netcdf_arrays_atomic(out_dir / "hotair.nc", *plan_netcdf(plan, cfg))
     summary = summary_json(plan, ev, hurwitz, 0.0)
     summary["runtime_s"] = time.perf_counter() - t0
     json_path = write_json_atomic(out_dir / "hotair.json", summary)

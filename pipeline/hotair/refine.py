@@ -16,6 +16,7 @@ unconverged after ``max_iterations`` runs.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -24,13 +25,18 @@ import numpy as np
 from pipeline.hotair.linear import BVPSolution, LinearProblem, build_linear_problem
 from pipeline.hotair.linearise import RawFluxFit, ScaledParams, fit_heat_fluxes, scale_params
 from pipeline.hotair.model import Flight, NonlinearModel, Z, fly_hover, fly_schedule
-from pipeline.hotair.relaxation import solve_relaxation
-from pipeline.hotair.shooting import solve_shooting
 
-SOLVERS: dict[str, Callable[[LinearProblem], BVPSolution]] = {
-    "relaxation": solve_relaxation,
-    "shooting": solve_shooting,
+SOLVERS: dict[str, str] = {
+    "relaxation": "pipeline.hotair.relaxation:solve_relaxation",
+    "shooting": "pipeline.hotair.shooting:solve_shooting",
 }
+"""Solver name -> module:function, imported when chosen (shooting needs scipy.optimize)."""
+
+
+def boundary_value_solver(name: str) -> Callable[[LinearProblem], BVPSolution]:
+    """The linear problem's solver called ``name`` in SOLVERS."""
+    module, function = SOLVERS[name].split(":")
+    return getattr(importlib.import_module(module), function)
 
 
 @dataclass(frozen=True)
@@ -99,7 +105,7 @@ def plan_trajectory(
     if params is None:
         hover, fit = hover_fit(model, s0, settings)
         params = scale_params(model, fit, p_ref)
-    solve = SOLVERS[settings.solver]
+    solve = boundary_value_solver(settings.solver)
     runs: list[Run] = []
     for _ in range(settings.max_iterations):
         problem = build_linear_problem(

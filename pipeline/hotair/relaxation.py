@@ -29,9 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.linalg import expm, solve_banded
-from scipy.sparse.linalg import spsolve
 
 from pipeline.hotair.linear import (
     LAMBDA6,
@@ -47,7 +45,7 @@ from pipeline.hotair.linear import (
 N_EQ = 2 * N_DYN
 """Unknowns per mesh point."""
 MAX_CONDENSED_GROWTH = 1e8
-"""Largest entry of exp(A h)^k and exp(A^T h)^k on the mesh for the condensed solve [-]."""
+"""Largest entry of exp(A h)^k and exp(A^T h)^k over the mesh for the condensed solve [-]."""
 DEFAULT_WIDTHS = (0.1, 0.01, 1e-3, 1e-4, 1e-5)
 """Smoothing widths of the switch, as fractions of |lambda_6 switching value|. lambda_6 stays
 within 0.05 of the switching value for ~100 s in the Sec. V case, so the last must be tiny."""
@@ -107,10 +105,9 @@ class _FiniteDifferences:
         """exp(A h)^(2^d), d = 0, 1, ...: the states forward."""
         self.costate_powers = _doubling_powers(expm(problem.a_dyn.T * self.h), self.m)
         """exp(A^T h)^(2^d): the costates backward, lambda_k-1 = exp(A^T h) lambda_k."""
-        self.condensable = bool(
-            max(np.abs(pw).max() for pw in (*self.state_powers, *self.costate_powers))
-            < MAX_CONDENSED_GROWTH
-        )
+        growth = max(np.abs(p[-1] @ p[-1]).max() for p in (self.state_powers, self.costate_powers))
+        self.condensable = bool(growth < MAX_CONDENSED_GROWTH)
+        """E^(2^d) with 2^d >= M - 1 stays below MAX_CONDENSED_GROWTH for both recurrences."""
 
     def residual(self, y, width):
         u, du = burner_input_w(y[:, LAMBDA6], self.p, width)
@@ -143,24 +140,24 @@ class _FiniteDifferences:
         m = self.m
         r0, rf = rhs[:N_DYN], rhs[-N_DYN:]
         rk = rhs[N_DYN:-N_DYN].reshape(m - 1, N_EQ)
-        # costates, last point first: dlambda = L @ [c, 1] with c = dlambda_1..3(t_f) unknown
-        back = np.zeros((m, N_DYN, 4))
+        # costates, last point first: dlambda = [c, 1] @ L with c = dlambda_1..3(t_f) unknown
+        back = np.zeros((m, 4, N_DYN))
         back[0, :3, :3] = np.eye(3)
-        back[0, 3:, 3] = rf[3:]
-        back[1:, :, 3] = -(rk[::-1, N_DYN:] @ self.costate_powers[0].T)
+        back[0, 3, 3:] = rf[3:]
+        back[1:, 3] = -(rk[::-1, N_DYN:] @ self.costate_powers[0].T)
         lam = _prefix_scan(self.costate_powers, back)[::-1]
         # states forward, driven by the input's response to dlambda_6 (trapezoidal in u)
-        l6 = lam[:, LAMBDA6 - N_DYN, :]
+        l6 = lam[:, :, LAMBDA6 - N_DYN]
         drive = 0.5 * (du[:-1, None] * l6[:-1] + du[1:, None] * l6[1:])
-        fwd = np.zeros((m, N_DYN, 4))
-        fwd[0, :, 3] = r0
-        fwd[1:] = self.gamma_b[None, :N_DYN, None] * drive[:, None, :]
-        fwd[1:, :, 3] += rk[:, :N_DYN]
+        fwd = np.zeros((m, 4, N_DYN))
+        fwd[0, 3] = r0
+        fwd[1:] = drive[:, :, None] * self.gamma_b[None, None, :N_DYN]
+        fwd[1:, 3] += rk[:, :N_DYN]
         x = _prefix_scan(self.state_powers, fwd)
         # end condition lambda_1..3(t_f) - x_1..3(t_f) = rf[:3]
-        c = np.linalg.solve(np.eye(3) - x[-1, :3, :3], rf[:3] + x[-1, :3, 3])
+        c = np.linalg.solve(np.eye(3) - x[-1, :3, :3].T, rf[:3] + x[-1, 3, :3])
         coef = np.append(c, 1.0)
-        return np.concatenate([x @ coef, lam @ coef], axis=1).ravel()
+        return np.concatenate([coef @ x, coef @ lam], axis=1).ravel()
 
     def solve(self, du, rhs, linear_solver: str):
         if linear_solver == "condensed" and self.condensable:
@@ -171,6 +168,9 @@ class _FiniteDifferences:
             ab = np.zeros((self.lower + self.upper + 1, size))
             ab[self.upper + self.rows - self.cols, self.cols] = values
             return solve_banded((self.lower, self.upper), ab, rhs, check_finite=False)
+        import scipy.sparse as sp  # the sparse and dense baselines only
+        from scipy.sparse.linalg import spsolve
+
         mat = sp.csc_matrix((values, (self.rows, self.cols)), shape=(size, size))
         if linear_solver == "sparse":
             return spsolve(mat, rhs)
@@ -190,13 +190,15 @@ def _doubling_powers(e: np.ndarray, m: int) -> list[np.ndarray]:
 
 
 def _prefix_scan(powers, w: np.ndarray) -> np.ndarray:
-    """z_k = E z_k-1 + w_k with z_0 = w_0 for every k, by doubling: w (M, n, c) in place.
+    """z_k = E z_k-1 + w_k with z_0 = w_0 for every k, by doubling: w (M, c, n) in place
+    (c vectors of n per point: z_k[i] for each i).
 
     After step d, w_k = sum of E^(k-j) w_j over the 2^(d+1) last j <= k (Hillis-Steele).
     """
+    m, c, n = w.shape
     shift = 1
     for pw in powers:
-        w[shift:] = w[shift:] + pw @ w[:-shift]
+        w[shift:] += (w[:-shift].reshape(-1, n) @ pw.T).reshape(m - shift, c, n)
         shift *= 2
     return w
 

@@ -9,6 +9,8 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
+
 
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
@@ -61,6 +63,43 @@ def write_netcdf_atomic(ds, path: str | Path, encoding: dict | None = None, **kw
             encoding[name] = dict(TIME_ENCODING)
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4", encoding=encoding, **kwargs)
+    return Path(path)
+
+
+def write_netcdf_arrays_atomic(
+    path: str | Path, variables: dict[str, tuple[tuple[str, ...], object, dict]], attrs: dict
+) -> Path:
+    """Write numpy arrays as netCDF-4 at ``path`` atomically, with netCDF4 and no xarray.
+
+    ``variables``: name -> (dimension names, values, attributes); a variable named like its
+    one dimension is that dimension's coordinate. Floats get a NaN _FillValue and strings
+    are variable-length, as xarray writes them. For a command whose start-up time matters:
+    xarray brings pandas and dask with it (about 0.7 s here).
+    """
+    import netCDF4
+
+    arrays = {name: (dims, np.asarray(values), a) for name, (dims, values, a) in variables.items()}
+    sizes: dict[str, int] = {}
+    for name, (dims, values, _a) in arrays.items():
+        if len(dims) != values.ndim:
+            raise ValueError(f"{name}: {values.ndim}-D values for dimensions {dims}")
+        for dim, n in zip(dims, values.shape, strict=True):
+            if sizes.setdefault(dim, n) != n:
+                raise ValueError(f"{name}: dimension {dim} is {n} long here, {sizes[dim]} before")
+    with atomic_path(path) as tmp:
+        with netCDF4.Dataset(tmp, "w", format="NETCDF4") as nc:
+            for dim, n in sizes.items():
+                nc.createDimension(dim, n)
+            for name, (dims, values, var_attrs) in arrays.items():
+                if values.dtype.kind in "UO":
+                    var = nc.createVariable(name, str, dims)
+                    var[:] = values.astype(object)
+                else:
+                    fill = np.nan if values.dtype.kind == "f" else None
+                    var = nc.createVariable(name, values.dtype, dims, fill_value=fill)
+                    var[:] = values
+                var.setncatts(var_attrs)
+            nc.setncatts(attrs)
     return Path(path)
 
 
