@@ -96,20 +96,40 @@ def _canonical(ds, what: str):
 
 
 def _load(ds, dims: tuple[str, ...], **indexers) -> dict[str, np.ndarray]:
-    """u, v, t, zg of ``ds.isel(**indexers)`` as float32 numpy arrays with dims ``dims``."""
-    import dask
+    """u, v, t, zg at the snapshots ``indexers`` (dim -> integer positions, one per snapshot,
+    taken pointwise) as float32 arrays (snapshot, *dims).
 
-    sub = ds[list(_VARIABLES)].isel(**indexers)
+    One variable and one stored (dask) chunk along the first indexed dim at a time, keeping
+    only the snapshots asked for: dask reads whole chunks (a month of forecasts is 31 MB a
+    variable in float64), so the peak is one chunk, not every chunk a block touches.
+    """
+    import dask
+    import xarray as xr
+
+    lead = next(iter(indexers))
+    picks = {d: np.asarray(i, dtype=np.int64) for d, i in indexers.items()}
+    out = {}
     try:
         with dask.config.set(scheduler="synchronous"):
-            sub = sub.load()
+            for name in _VARIABLES:
+                var = ds[name]
+                sizes = var.chunksizes.get(lead) if var.chunks is not None else None
+                bounds = np.cumsum([0, *sizes]) if sizes else np.array([0, var.sizes[lead]])
+                chunk_of = np.searchsorted(bounds, picks[lead], side="right") - 1
+                values = np.empty((chunk_of.size, *(var.sizes[d] for d in dims)), np.float32)
+                for chunk in np.unique(chunk_of):
+                    here = np.flatnonzero(chunk_of == chunk)
+                    sel = {d: xr.DataArray(i[here], dims="snapshot") for d, i in picks.items()}
+                    sub = var.isel(sel).transpose("snapshot", *dims)
+                    values[here] = sub.values
+                out[name] = values
     except (OSError, RuntimeError, ValueError) as err:  # the netCDF library's read errors
         where = ds.attrs.get("source_files", "input data")
         raise DataError(
             f"{where}: cannot read the values ({type(err).__name__}: {err}); "
             "is a file truncated or corrupt? `balloon-pipeline inspect` checks each file"
         ) from None
-    return {k: np.asarray(sub[k].transpose(*dims).values, dtype=np.float32) for k in _VARIABLES}
+    return out
 
 
 class _PressureLevelField:
@@ -391,7 +411,7 @@ _FORECAST_DIMS = ("init", "step", "level", "lat", "lon")
 def _gather_runs(ds, dims: tuple[str, ...], index: np.ndarray) -> dict[str, np.ndarray]:
     """Load the snapshots ``index`` (run, S) along ``dims[0]``: arrays (run, S, *dims[1:])."""
     uniq, inverse = np.unique(index, return_inverse=True)
-    data = _load(ds, dims, **{dims[0]: uniq})
+    data = _load(ds, dims[1:], **{dims[0]: uniq})
     inverse = inverse.reshape(index.shape)
     return {k: a[inverse] for k, a in data.items()}
 
@@ -483,12 +503,11 @@ class ForecastField(_PressureLevelField):
             )
             i0, i1 = _bracket(step_all, vs - init_s, ve - init_s, "forecast steps")
         index, counts = _window_indices(i0, i1)
-        # One outer selection (each init once, the union of the steps), then numpy indexing.
-        inits_u, inv = np.unique(pos, return_inverse=True)
-        steps_u = np.unique(index)
-        data = _load(ds, _FORECAST_DIMS, init=inits_u, step=steps_u)
-        where = (inv.reshape(-1, 1), np.searchsorted(steps_u, index))
-        arrays = {k: a[where] for k, a in data.items()}
+        # Each (init, step) snapshot a run needs, loaded once, then numpy indexing.
+        snapshot = pos[:, None] * step_all.size + index
+        uniq, inverse = np.unique(snapshot, return_inverse=True)
+        data = _load(ds, _FORECAST_DIMS[2:], init=uniq // step_all.size, step=uniq % step_all.size)
+        arrays = {k: a[inverse.reshape(index.shape)] for k, a in data.items()}
         times_s = init_s[:, None] + step_all[index]
         span = np.stack([times_s[:, 0], times_s[np.arange(counts.size), counts - 1]], -1)
         return cls(

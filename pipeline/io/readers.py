@@ -233,6 +233,28 @@ def _check_netcdf3_size(path: Path) -> None:
         ) from None
 
 
+# --- wt15b (issue 15, build-db memory): the netCDF chunk cache
+NETCDF_CHUNK_CACHE_BYTES = 256 * 2**10
+"""Chunk cache of each variable of the netCDF files we open [bytes] (netCDF-C: 64 MiB)."""
+
+
+def _limit_netcdf_chunk_cache() -> None:
+    """Cap netCDF-C's chunk cache for the files opened from now on.
+
+    Each open variable keeps up to 64 MiB of decompressed chunks by default and the files stay
+    open (xarray's file cache), so the memory grew with the number of files read (0.4 GB
+    for the default world's 18). dask reads whole chunks once per block: a cache does not help.
+    """
+    import netCDF4
+
+    size, nelems, preemption = netCDF4.get_chunk_cache()
+    if size > NETCDF_CHUNK_CACHE_BYTES:
+        netCDF4.set_chunk_cache(NETCDF_CHUNK_CACHE_BYTES, nelems, preemption)
+
+
+# --- end wt15b
+
+
 def _open_raw(path: Path) -> xr.Dataset:
     """Open one file lazily (no dask yet) with times decoded and timedeltas left numeric."""
     fmt = _file_format(path)
@@ -252,6 +274,7 @@ def _open_raw(path: Path) -> xr.Dataset:
     else:
         kwargs["engine"] = "netcdf4"
         _check_netcdf3_size(path)
+        _limit_netcdf_chunk_cache()
     try:
         return xr.open_dataset(path, **kwargs)
     except Exception as err:  # netCDF-C, HDF5 and ecCodes raise assorted types
