@@ -4,11 +4,19 @@ Baseline (what a user would write, DESIGN 9): for each trajectory, RegularGridIn
 over (time, mean level height, lat, lon) for u and v, and scipy solve_ivp (RK45, rtol 1e-6)
 of (lat, lon, z) with dz/dt from the same ascent profile; timed on a few trajectories and
 extrapolated per trajectory. Measured in the same run as the kernel.
+
+Peak memory: `balloon-pipeline build-db` in its own process (its ru_maxrss), on the default
+world and on a world whose history is twice as long (the same config with history_start
+moved back by the history's length in years, written once under data/bench-double-history);
+the peak must stay under 1 GB and grow by less than 20 %.
 """
 
 from __future__ import annotations
 
-import resource
+import os
+import re
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -33,6 +41,52 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "default.toml"
 BASELINE_SAMPLE = 6
 """Trajectories the scipy baseline is timed on."""
+DOUBLE_DIR = ROOT / "data" / "bench-double-history"
+MAX_PEAK_MB = 1024.0
+MAX_GROWTH = 1.2
+"""Largest allowed ratio of the peak memory on the doubled history to the default one."""
+
+
+def _double_history_config(cfg) -> Path:
+    """The default config with a history twice as long and its own synthetic world."""
+    sc = cfg.schedule
+    years = sc.history_end.year - sc.history_start.year
+    start = sc.history_start.replace(year=sc.history_start.year - years)
+    text = CONFIG.read_text()
+    for key, value in (
+        ("history_start", start.isoformat()),
+        ("analysis", '"analysis_*.nc"'),
+        ("forecast", '"forecast_*.nc"'),
+    ):
+        text, n = re.subn(rf"^{key} = .*$", f"{key} = {value}", text, count=1, flags=re.M)
+        assert n == 1, f"{CONFIG}: no {key} line"
+    DOUBLE_DIR.mkdir(parents=True, exist_ok=True)
+    path = DOUBLE_DIR / "config.toml"
+    if not path.exists() or path.read_text() != text:
+        path.write_text(text)
+    return path
+
+
+_MAXRSS_OF_CHILD = (
+    "import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True); "
+    "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+)
+"""Run a command and print its ru_maxrss [KiB]. A process started straight from this one
+would count this process's memory too: Linux keeps the peak of the memory it had before exec."""
+
+
+def _peak_memory_mb(config: Path) -> float:
+    """ru_maxrss [MB] of `balloon-pipeline build-db` on ``config`` in a fresh process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "pipeline", "build-db", "-q", "--config", str(config)]
+        res = subprocess.run(
+            [sys.executable, "-c", _MAXRSS_OF_CHILD, *cmd, "--out", tmp],
+            env=dict(os.environ, PYTHONPATH=str(ROOT)),
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+    return int(res.stdout.split()[-1]) / 1024.0
 
 
 def _fields(cfg, days, profile):
@@ -189,8 +243,22 @@ def main() -> None:
         "build_db_baseline_difference",
         f"{diff_m:.0f} m at the top between the baseline and the kernel (actual source)",
     )
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    _line("build_db_peak_memory", f"{peak_mb:.0f} MB (ru_maxrss)")
+    double = load_config(_double_history_config(cfg))
+    ensure_world(double, Reporter(-1))
+    peak_mb = _peak_memory_mb(CONFIG)
+    double_mb = _peak_memory_mb(double.path)
+    _line(
+        "build_db_peak_memory",
+        f"{peak_mb:.0f} MB ru_maxrss of build-db, {days.size} days "
+        f"(x{MAX_PEAK_MB / peak_mb:.1f} under the {MAX_PEAK_MB:.0f} MB target)",
+    )
+    n_double = history_days(double).size
+    _line(
+        "build_db_peak_memory_double_history",
+        f"{double_mb:.0f} MB for {n_double} history days instead of {n_history} "
+        f"(x{double_mb / peak_mb:.2f} vs the default history's {peak_mb:.0f} MB; "
+        f"must stay under x{MAX_GROWTH:.1f})",
+    )
 
 
 if __name__ == "__main__":

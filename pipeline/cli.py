@@ -30,6 +30,7 @@ STAGES: dict[str, tuple[str, str]] = {
     "verify-sounding": ("pipeline.stages.verify_sounding", "predictions against a real ascent"),
     "hotair": ("pipeline.hotair.command", "hot-air balloon optimal trajectory planner"),
     "inspect": ("pipeline.io.inspect", "what the readers make of each file"),
+    "view": ("pipeline.viewer", "open the recordings in rerun's viewer, or serve them (--web)"),
 }
 
 
@@ -89,6 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("files", nargs="+", help="netCDF, GRIB or sounding files")
             p.add_argument("--config", help="check that each file's region holds this launch base")
             continue
+        if name == "view":  # wt15b (issue 15): its options live with it
+            importlib.import_module(STAGES[name][0]).add_arguments(p)
+            continue
         p.add_argument("--config", required=True, help="TOML configuration file")
         p.add_argument("--out", help="output folder (overrides [output] dir)")
         if name in ("optimize", "record", "nightly"):
@@ -119,6 +123,8 @@ def dispatch(args: argparse.Namespace, rep: Reporter) -> list[Path]:
         return load_stage(args.command).run(args.files, rep, config_path=args.config)
     if args.command == "hotair":
         return load_stage(args.command).run(args.config, rep, out=args.out, schedule=args.schedule)
+    if args.command == "view":
+        return load_stage(args.command).from_args(args, rep)
     from pipeline.config import load_config
 
     cfg = load_config(args.config).with_out(args.out)
