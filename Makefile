@@ -9,7 +9,7 @@ OUT    ?= out
 RERUN_ENV := HOME=$(CURDIR)/.venv/home
 
 .DEFAULT_GOAL := help
-.PHONY: help setup run test lint bench view nightly clean
+.PHONY: help setup run test lint bench view view-web nightly clean
 
 help: ## list the targets
 	@awk 'BEGIN {FS = ":.*## "} /^[a-zA-Z_-]+:.*## / {printf "  make %-10s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
@@ -40,6 +40,10 @@ view: $(STAMP) ## open the recordings in the rerun viewer (analytics off)
 	@mkdir -p $(VENV)/home
 	$(RERUN_ENV) $(BIN)/rerun analytics disable >/dev/null 2>&1 || true
 	$(RERUN_ENV) $(BIN)/rerun $(OUT)/recordings/*.rrd
+
+view-web: $(STAMP) ## serve the recordings to a browser (PORT=9090 GRPC_PORT=9876 HOST=127.0.0.1), Ctrl-C stops
+	$(BIN)/balloon-pipeline view --web --out $(OUT) $(if $(PORT),--port $(PORT),) \
+		$(if $(GRPC_PORT),--grpc-port $(GRPC_PORT),) $(if $(HOST),--host $(HOST),)
 
 nightly: $(STAMP) ## the nightly job for DAY=YYYY-MM-DD (default: latest day the forecasts cover)
 	$(BIN)/balloon-pipeline nightly --config $(CONFIG) $(if $(DAY),--day $(DAY),)
