@@ -31,9 +31,9 @@ MODEL = NonlinearModel()
 T = np.arange(0.0, 1001.0)
 
 
-def problem(params):
+def problem(params, model=MODEL):
     return build_linear_problem(
-        MODEL,
+        model,
         params,
         S0,
         TARGET,
@@ -183,19 +183,7 @@ def test_condensed_newton_step_equals_the_band_lu():
         condensed = fd.solve(du, -e, "condensed")
         assert np.allclose(condensed, band, rtol=1e-9, atol=1e-9 * np.abs(band).max())
     growing = NonlinearModel(wind_gradient_1_s=((0.03, 0.0, 0.005), (0.004, 0.03, 0.003)))
-    fd_growing = _FiniteDifferences(
-        build_linear_problem(
-            growing,
-            EQ32,
-            S0,
-            TARGET,
-            duration_s=1000.0,
-            mesh_step_s=1.0,
-            fuel_weight=1e-7,
-            max_vertical_speed_m_s=4.0,
-        )
-    )
-    assert not fd_growing.condensable  # exp(0.024 s-1 x 1000 s) > 1e8
+    assert not _FiniteDifferences(problem(EQ32, growing)).condensable  # e^(0.024 x 1000) > 1e8
 
 
 def test_wind_matrix_hurwitz():

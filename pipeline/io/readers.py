@@ -23,6 +23,7 @@ through the data chunk by chunk.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import glob as globlib
 import threading
@@ -235,11 +236,12 @@ def _check_netcdf3_size(path: Path) -> None:
 
 # --- wt15b (issue 15, build-db memory): the netCDF chunk cache
 NETCDF_CHUNK_CACHE_BYTES = 256 * 2**10
-"""Chunk cache of each variable of the netCDF files we open [bytes] (netCDF-C: 64 MiB)."""
+"""Chunk cache of each variable of the netCDF files we read [bytes] (netCDF-C: 64 MiB)."""
 
 
-def _limit_netcdf_chunk_cache() -> None:
-    """Cap netCDF-C's chunk cache for the files opened from now on.
+@contextlib.contextmanager
+def _small_netcdf_chunk_cache():
+    """Files opened inside get a small chunk cache per variable; writers keep the default.
 
     Each open variable keeps up to 64 MiB of decompressed chunks by default and the files stay
     open (xarray's file cache), so the memory grew with the number of files read (0.4 GB
@@ -248,8 +250,11 @@ def _limit_netcdf_chunk_cache() -> None:
     import netCDF4
 
     size, nelems, preemption = netCDF4.get_chunk_cache()
-    if size > NETCDF_CHUNK_CACHE_BYTES:
-        netCDF4.set_chunk_cache(NETCDF_CHUNK_CACHE_BYTES, nelems, preemption)
+    netCDF4.set_chunk_cache(min(size, NETCDF_CHUNK_CACHE_BYTES), nelems, preemption)
+    try:
+        yield
+    finally:
+        netCDF4.set_chunk_cache(size, nelems, preemption)
 
 
 # --- end wt15b
@@ -274,9 +279,9 @@ def _open_raw(path: Path) -> xr.Dataset:
     else:
         kwargs["engine"] = "netcdf4"
         _check_netcdf3_size(path)
-        _limit_netcdf_chunk_cache()
     try:
-        return xr.open_dataset(path, **kwargs)
+        with _small_netcdf_chunk_cache():
+            return xr.open_dataset(path, **kwargs)
     except Exception as err:  # netCDF-C, HDF5 and ecCodes raise assorted types
         raise DataError(
             f"{path}: cannot open ({fmt}, truncated or corrupt?): {type(err).__name__}: {err}"
