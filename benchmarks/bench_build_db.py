@@ -45,6 +45,7 @@ DOUBLE_DIR = ROOT / "data" / "bench-double-history"
 MAX_PEAK_MB = 1024.0
 MAX_GROWTH = 1.2
 """Largest allowed ratio of the peak memory on the doubled history to the default one."""
+MEMORY_REPEATS = 2
 
 
 def _double_history_config(cfg) -> Path:
@@ -76,17 +77,22 @@ would count this process's memory too: Linux keeps the peak of the memory it had
 
 
 def _peak_memory_mb(config: Path) -> float:
-    """ru_maxrss [MB] of `balloon-pipeline build-db` on ``config`` in a fresh process."""
-    with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "pipeline", "build-db", "-q", "--config", str(config)]
-        res = subprocess.run(
-            [sys.executable, "-c", _MAXRSS_OF_CHILD, *cmd, "--out", tmp],
-            env=dict(os.environ, PYTHONPATH=str(ROOT)),
-            capture_output=True,
-            text=True,
-            check=True,
-        )
-    return int(res.stdout.split()[-1]) / 1024.0
+    """ru_maxrss [MB] of `balloon-pipeline build-db` on ``config`` in a fresh process, the
+    largest of MEMORY_REPEATS runs (the peak depends on how the two worker threads' blocks
+    overlap: about +-10 % from run to run)."""
+    peaks = []
+    for _ in range(MEMORY_REPEATS):
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = [sys.executable, "-m", "pipeline", "build-db", "-q", "--config", str(config)]
+            res = subprocess.run(
+                [sys.executable, "-c", _MAXRSS_OF_CHILD, *cmd, "--out", tmp],
+                env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+        peaks.append(int(res.stdout.split()[-1]) / 1024.0)
+    return max(peaks)
 
 
 def _fields(cfg, days, profile):
@@ -249,7 +255,7 @@ def main() -> None:
     double_mb = _peak_memory_mb(double.path)
     _line(
         "build_db_peak_memory",
-        f"{peak_mb:.0f} MB ru_maxrss of build-db, {days.size} days "
+        f"{peak_mb:.0f} MB ru_maxrss of build-db (most of {MEMORY_REPEATS} runs), {days.size} days "
         f"(x{MAX_PEAK_MB / peak_mb:.1f} under the {MAX_PEAK_MB:.0f} MB target)",
     )
     n_double = history_days(double).size
