@@ -61,6 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("files", nargs="+", help="netCDF, GRIB or sounding files")
             p.add_argument("--config", help="check that each file's region holds this launch base")
             continue
+        if name == "view":  # its options live with it
+            load_stage(name).add_arguments(p)
+            continue
         p.add_argument("--config", required=True, help="TOML configuration file")
         p.add_argument("--out", help="output folder (overrides [output] dir)")
         if name == "fetch":  # fetch (DESIGN 4.5)
@@ -101,6 +104,8 @@ def dispatch(args: argparse.Namespace, rep: Reporter) -> list[Path]:
         return load_stage(args.command).run(args.files, rep, config_path=args.config)
     if args.command == "hotair":
         return load_stage(args.command).run(args.config, rep, out=args.out, schedule=args.schedule)
+    if args.command == "view":
+        return load_stage(args.command).from_args(args, rep)
     from pipeline.config import load_config
 
     cfg = load_config(args.config).with_out(args.out)

@@ -24,6 +24,7 @@ through the data chunk by chunk.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import glob as globlib
 import threading
@@ -136,6 +137,28 @@ GRIB_FILTER = {"typeOfLevel": "isobaricInhPa"}
 """The GRIB messages read: pressure levels only."""
 
 
+NETCDF_CHUNK_CACHE_BYTES = 256 * 2**10
+"""Chunk cache of each variable of the netCDF files we read [bytes] (netCDF-C: 64 MiB)."""
+
+
+@contextlib.contextmanager
+def _small_netcdf_chunk_cache():
+    """Files opened inside get a small chunk cache per variable; writers keep the default.
+
+    Each open variable keeps up to 64 MiB of decompressed chunks by default and the files stay
+    open (xarray's file cache), so the memory grew with the number of files read (0.4 GB
+    for the default world's 18). dask reads whole chunks once per block: a cache does not help.
+    """
+    import netCDF4
+
+    size, nelems, preemption = netCDF4.get_chunk_cache()
+    netCDF4.set_chunk_cache(min(size, NETCDF_CHUNK_CACHE_BYTES), nelems, preemption)
+    try:
+        yield
+    finally:
+        netCDF4.set_chunk_cache(size, nelems, preemption)
+
+
 def _open_raw(path: Path) -> xr.Dataset:
     """Open one file lazily (no dask yet) with times decoded and timedeltas left numeric."""
     fmt = _file_format(path)
@@ -144,10 +167,11 @@ def _open_raw(path: Path) -> xr.Dataset:
         if fmt == "grib":
             return _open_grib(path, kwargs)
         _check_netcdf3_size(path)
-        try:
-            return xr.open_dataset(path, engine="netcdf4", **kwargs)
-        except ValueError:  # times it cannot decode: open undecoded to say what the file is
-            return xr.open_dataset(path, engine="netcdf4", decode_times=False, **kwargs)
+        with _small_netcdf_chunk_cache():
+            try:
+                return xr.open_dataset(path, engine="netcdf4", **kwargs)
+            except ValueError:  # times it cannot decode: open undecoded to say what it is
+                return xr.open_dataset(path, engine="netcdf4", decode_times=False, **kwargs)
     except DataError:
         raise
     except Exception as err:  # netCDF-C, HDF5 and ecCodes raise assorted types

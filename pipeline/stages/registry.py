@@ -22,6 +22,7 @@ STAGES: dict[str, tuple[str, str]] = {
     "hotair": ("pipeline.hotair.command", "hot-air balloon optimal trajectory planner"),
     "inspect": ("pipeline.io.inspect", "what the readers make of each file"),
     "fetch": ("pipeline.fetch.command", "download what the config needs from public archives"),
+    "view": ("pipeline.viewer", "open the recordings in rerun's viewer, or serve them (--web)"),
 }
 
 
