@@ -72,6 +72,7 @@ def route_library_output(verbosity: int) -> None:
     """Log records and Python warnings of the libraries (cfgrib, xarray, dask, ...) reach
     stderr only with -v (warnings and above) or -vv (everything); at the default verbosity
     the user sees the pipeline's own one-line messages only."""
+    logging.captureWarnings(False)  # anew: whoever replaced warnings.showwarning since then
     logging.captureWarnings(True)
     root = logging.getLogger()
     for handler in list(root.handlers):
