@@ -181,7 +181,8 @@ def _colour_pixels(png: bytes, rgb, tol: int = 40) -> int:
 
 
 async def _screenshots_until_drawn(ws_url: str, page_url: str, deadline: float) -> dict:
-    """Open ``page_url`` through the DevTools protocol; screenshot until the markers show."""
+    """Through the DevTools protocol: a screenshot of the viewer without a data source, then
+    of ``page_url`` until the recording's markers show."""
     from tornado.websocket import websocket_connect
 
     ws = await websocket_connect(ws_url, max_message_size=64 * 2**20)
@@ -195,19 +196,28 @@ async def _screenshots_until_drawn(ws_url: str, page_url: str, deadline: float) 
             if msg.get("id") == n:
                 return msg.get("result", {})
 
+    async def counts() -> dict:
+        png = base64.b64decode((await call("Page.captureScreenshot", format="png"))["data"])
+        return {
+            "marker": _colour_pixels(png, MARKER_RGB),
+            "line": _colour_pixels(png, LINE_RGB),
+            "png": png,
+        }
+
     await call("Page.enable")
+    # control: the same viewer without a data source, once it has had time to load
+    await call("Page.navigate", url=page_url.split("?")[0])
+    await asyncio.sleep(8.0)
+    without = await counts()
     await call("Page.navigate", url=page_url)
-    first = last = None
+    last = None
     while time.monotonic() < deadline:
         await asyncio.sleep(2.0)
-        png = base64.b64decode((await call("Page.captureScreenshot", format="png"))["data"])
-        counts = {"marker": _colour_pixels(png, MARKER_RGB), "line": _colour_pixels(png, LINE_RGB)}
-        first = first or counts
-        last = {**counts, "png": png}
-        if counts["marker"] > 2000 and counts["line"] > 200:
+        last = await counts()
+        if last["marker"] > 2000 and last["line"] > 200:
             break
     ws.close()
-    return {"first": first, "last": last}
+    return {"without": without, "last": last}
 
 
 @pytest.mark.browser
@@ -236,6 +246,8 @@ def test_web_viewer_draws_the_recording_in_chromium(served, tmp_path):
         browser.wait(timeout=20)
     last = seen["last"]
     (tmp_path / "viewer.png").write_bytes(last["png"])
-    assert seen["first"]["marker"] < 2000, "the markers were on screen before the data came"
+    (tmp_path / "viewer-without-data.png").write_bytes(seen["without"]["png"])
+    assert seen["without"]["marker"] < 2000, "red markers on screen without the recording"
+    assert seen["without"]["line"] < 200, "green line on screen without the recording"
     assert last["marker"] > 2000, f"red markers not drawn: {last['marker']} px ({tmp_path})"
     assert last["line"] > 200, f"green line not drawn: {last['line']} px ({tmp_path})"
