@@ -88,12 +88,15 @@ def route_library_output(verbosity: int) -> None:
 
 class ByteProgress:
     """A progress bar of bytes with the rate and the time left (stderr, on a terminal, not
-    when quiet); ``add`` may be called from several threads."""
+    when quiet); ``add`` may be called from several threads. ``total_bytes`` None: the total
+    is what the answers announce (:meth:`expect`), for sources that publish no sizes."""
 
-    def __init__(self, rep: Reporter, total_bytes: int, label: str = ""):
+    def __init__(self, rep: Reporter, total_bytes: int | None, label: str = ""):
         import threading
 
-        self.rep, self.total, self.label = rep, max(int(total_bytes), 1), label
+        self.rep, self.label = rep, label
+        self.announced = total_bytes is None
+        self.total = 0 if total_bytes is None else int(total_bytes)
         self.done = 0
         self.t0 = time.monotonic()
         self._lock = threading.Lock()
@@ -105,18 +108,25 @@ class ByteProgress:
             if self.show:
                 print(f"\r{self.line()}", end="", file=self.rep.stream, flush=True)
 
+    def expect(self, n: int) -> None:
+        """An answer of ``n`` bytes has started: part of the total if none was given."""
+        if self.announced:
+            with self._lock:
+                self.total += n
+
     def line(self) -> str:
         """``label [#####     ] 12.3/40.0 MB 1.2 MB/s eta 23 s``"""
-        frac = min(self.done / self.total, 1.0)
+        total = max(self.total, 1)
+        frac = min(self.done / total, 1.0)
         elapsed = max(time.monotonic() - self.t0, 1e-9)
         rate = self.done / elapsed
-        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+        eta = max(total - self.done, 0) / rate if rate > 0 else float("inf")
         bar = "#" * int(30 * frac)
         return (
-            f"{self.label} [{bar:<30}] {self.done / 1e6:.1f}/{self.total / 1e6:.1f} MB "
+            f"{self.label} [{bar:<30}] {self.done / 1e6:.1f}/{total / 1e6:.1f} MB "
             f"{rate / 1e6:.1f} MB/s eta {eta:4.0f} s"
         )
 
     def close(self) -> None:
-        if self.show:
+        if self.show and self.done:
             print(file=self.rep.stream, flush=True)

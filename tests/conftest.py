@@ -63,6 +63,12 @@ VERIFY_CSV_COLUMNS = (
 """The columns `verify-sounding` promises in OUT/verify/<stem>.csv (issue 9)."""
 
 
+@pytest.fixture
+def quick_backoff(monkeypatch):
+    """Fetch retries wait 10 ms, not seconds."""
+    monkeypatch.setattr("pipeline.fetch.download.BACKOFF_S", 0.01)
+
+
 # ----------------------------------------------------------------------------- test configs
 
 BASE_CONFIG: dict[str, dict] = {

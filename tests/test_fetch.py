@@ -91,10 +91,7 @@ def fetch_config(folder: Path, url: str, arco: Path | None = None, **sections) -
     )
 
 
-@pytest.fixture(autouse=True)
-def quick_backoff(monkeypatch):
-    """Retries wait 10 ms, not seconds."""
-    monkeypatch.setattr("pipeline.fetch.download.BACKOFF_S", 0.01)
+pytestmark = pytest.mark.usefixtures("quick_backoff")
 
 
 @pytest.fixture(scope="module")
@@ -326,11 +323,14 @@ def test_cds_request_and_missing_key(tmp_path, monkeypatch, capsys):
     assert len(err) == 1 and "~/.cdsapirc" in err[0] and "CDSAPI_KEY" in err[0]
 
 
-def test_soundings_source_absent_is_one_line(tmp_path, capsys, monkeypatch):
-    monkeypatch.setitem(sys.modules, "pipeline.fetch.soundings", None)  # as if not installed
-    cfg = fetch_config(tmp_path, "http://127.0.0.1:9")
-    assert main(["fetch", "--config", str(cfg), "--what", "soundings"]) == 2
-    assert "soundings source not available" in capsys.readouterr().err
+def test_wyoming_without_siphon_is_one_line(tmp_path, capsys, monkeypatch):
+    """The `soundings` extra not installed: one line naming it, before any request."""
+    monkeypatch.setitem(sys.modules, "siphon", None)  # as if not installed
+    fetch = {"soundings": "wyoming", "station": "16546"}
+    cfg = fetch_config(tmp_path, "http://127.0.0.1:9", fetch=fetch)
+    assert main(["fetch", "--config", str(cfg), "--what", "soundings", "-q"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "needs siphon" in err and "balloon-pipeline[soundings]" in err
 
 
 def test_idx_fields_of_one_message_share_its_bytes():
@@ -401,11 +401,17 @@ def test_refuses_to_fetch_into_a_synthetic_world(capsys):
 def test_progress_line_counts_bytes_and_time_left(monkeypatch):
     from pipeline.report import ByteProgress
 
-    clock = iter([100.0, 110.0])
+    clock = iter([100.0, 110.0, 200.0, 210.0])
     monkeypatch.setattr("pipeline.report.time.monotonic", lambda: next(clock))
     bar = ByteProgress(Reporter(-1), 40e6, "fetch")
+    bar.expect(5_000_000)  # a planned total is not changed by what the answers announce
     bar.add(10_000_000)  # 10 MB in 10 s: 1 MB/s, 30 MB left
     assert bar.line().endswith("10.0/40.0 MB 1.0 MB/s eta   30 s")
+    announced = ByteProgress(Reporter(-1), None, "fetch soundings")  # no sizes published
+    announced.expect(30_000_000)  # the Content-Length of two answers as they start
+    announced.expect(10_000_000)
+    announced.add(10_000_000)
+    assert announced.line().endswith("10.0/40.0 MB 1.0 MB/s eta   30 s")
 
 
 def test_a_run_not_yet_disseminated_is_one_line(tmp_path, capsys):

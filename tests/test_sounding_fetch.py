@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import json
+import re
 import threading
 import zipfile
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -17,6 +19,7 @@ from urllib.parse import parse_qs, urlparse
 import numpy as np
 import pytest
 
+from pipeline.cli import main
 from pipeline.config import load_config
 from pipeline.constants import R_EARTH_M
 from pipeline.errors import ConfigError, InputError
@@ -83,11 +86,19 @@ WYOMING = {
 
 
 class _Handler(BaseHTTPRequestHandler):
+    """The two services; ``fail_first`` {path: n} answers 503 to the first n GETs of a path."""
+
     requests: list[str] = []
+    fail_first: dict[str, int] = {}
+    lock = threading.Lock()
 
     def do_GET(self):  # noqa: N802 (http.server's name)
-        type(self).requests.append(self.path)
         url = urlparse(self.path)
+        with self.lock:
+            type(self).requests.append(self.path)
+            if self.fail_first.get(url.path, 0) > 0:
+                self.fail_first[url.path] -= 1
+                return self._send(503, b"Service Unavailable", "text/plain")
         if url.path == f"/igra/data/data-por/{IGRA_ID}-data.txt.zip":
             return self._send(200, igra_zip(), "application/zip")
         if url.path == "/wsgi/sounding":
@@ -113,7 +124,7 @@ class _Handler(BaseHTTPRequestHandler):
 @pytest.fixture
 def server():
     """The two services on a free port of 127.0.0.1, stopped after the test."""
-    _Handler.requests = []
+    _Handler.requests, _Handler.fail_first = [], {}
     httpd = ThreadingHTTPServer(("127.0.0.1", 0), _Handler)
     thread = threading.Thread(target=httpd.serve_forever, daemon=True)
     thread.start()
@@ -123,17 +134,19 @@ def server():
     thread.join()
 
 
-def _cfg(tmp_path: Path, base: str, source: str, station: str):
+def _cfg(tmp_path: Path, base: str, source: str, station: str, **sections):
     path = write_config(
         tmp_path / "c.toml",
-        data={"soundings": "soundings/*.nc"},
+        data={"soundings": "soundings/*.nc"} | sections.pop("data", {}),
         fetch={
             "soundings": source,
             "station": station,
             "igra2_url": f"{base}/igra",
             "wyoming_url": f"{base}/wsgi",
             "sounding_tolerance_h": 3.0,
-        },
+        }
+        | sections.pop("fetch", {}),
+        **sections,
     )
     return load_config(path)
 
@@ -200,14 +213,15 @@ def test_wyoming_measured_and_reconstructed_positions(tmp_path, server):
     assert east_m == pytest.approx(8.0 * t_top, rel=1e-6)
 
 
-def test_wyoming_unknown_station_and_dry_run(tmp_path, server):
+def test_wyoming_unknown_station_and_dry_run(tmp_path, server, capsys):
     cfg = _cfg(tmp_path, server, "wyoming", "99999")
     with pytest.raises(InputError, match=r"station '99999': the Wyoming service .* no ascent"):
         fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=False, jobs=2)
     _Handler.requests.clear()
-    rep = _rep()
-    assert fetch_soundings.run(cfg, rep, days=DAYS, dry_run=True, jobs=2) == []
-    assert _Handler.requests == [] and "3 days, 0 present, 3 to fetch" in rep.stream.getvalue()
+    assert fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=True, jobs=2) == []
+    plan = capsys.readouterr().out
+    assert _Handler.requests == [] and "3 days, 0 present, 3 to fetch" in plan
+    assert f"at most 3 requests to {server}/wsgi" in plan  # 06 UTC only: 00, 12 are 6 h off
 
 
 def test_fetched_soundings_are_verified(tmp_path, server):
@@ -230,3 +244,96 @@ def test_data_soundings_key(tmp_path):
     bad = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, soundings="s/*.txt"))
     with pytest.raises(ConfigError, match="would not match the files fetch writes"):
         fetch_soundings.sounding_folder(bad)
+
+
+# ----------------------------------------------------------------------------- the command
+
+REAL = {  # a real-data config whose launch days are 2 January (history) and 4 January 2005
+    "schedule": {
+        "history_start": "2005-01-02",
+        "history_end": "2005-01-02",
+        "campaign_start": "2005-01-04",
+        "campaign_end": "2005-01-04",
+    },
+    "data": {"synthetic": False},
+}
+
+
+def _fetch(cfg, *args) -> int:
+    return main(["fetch", "--config", str(cfg.path), *args])
+
+
+def _manifest(tmp_path) -> dict:
+    return json.loads((tmp_path / "out" / "manifest.json").read_text())["stages"]["fetch"]
+
+
+def test_fetch_command_retries_503_records_and_fetches_nothing_twice(
+    tmp_path, server, capsys, quick_backoff
+):
+    """`fetch --what soundings` end to end: the zip answered 503 twice is fetched on the
+    third try through the shared downloader; the days' files and the manifest's fetch entry
+    are written; the dry-run says the zip is the station's whole record; a second run asks
+    nothing."""
+    cfg = _cfg(tmp_path, server, "igra2", IGRA_ID, output={"dir": str(tmp_path / "out")}, **REAL)
+    zip_path = f"/igra/data/data-por/{IGRA_ID}-data.txt.zip"
+    assert _fetch(cfg, "--what", "soundings", "--dry-run") == 0
+    plan = capsys.readouterr().out
+    assert f"2 days, 0 present, 2 to fetch: 1 request, {server}{zip_path}" in plan
+    assert "one zip per station holding its whole record" in plan and _Handler.requests == []
+    _Handler.fail_first = {zip_path: 2}
+    assert _fetch(cfg, "--what", "soundings") == 0
+    assert _Handler.requests == [zip_path] * 3
+    folder = tmp_path / "soundings"
+    assert sorted(p.name for p in folder.iterdir()) == [
+        f"{IGRA_ID}_20050102.nc",
+        f"{IGRA_ID}_20050104.nc",
+    ]
+    assert "fetch: 2 files written, " in capsys.readouterr().err
+    entry = _manifest(tmp_path)
+    assert entry["bytes_downloaded"] == len(igra_zip()) and entry["sources"] == {}
+    record = entry["soundings"]
+    assert (record["source"], record["station"], record["url"]) == (
+        "igra2",
+        IGRA_ID,
+        f"{server}/igra",
+    )
+    assert (record["days"], record["fetched"], record["missing"]) == (2, 2, {})
+    _Handler.requests.clear()
+    assert _fetch(cfg, "--what", "soundings") == 0
+    assert _Handler.requests == [] and "2 present, 0 to fetch: nothing" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("source", "station", "expected"),
+    [
+        ("igra2", "XXM00000000", r"station 'XXM00000000': no IGRA2 station file .*\(HTTP 404\)"),
+        ("wyoming", "99999", r"station '99999': the Wyoming service .* no ascent of it on any"),
+    ],
+)
+def test_fetch_command_unknown_station_is_one_line(
+    tmp_path, server, capsys, source, station, expected
+):
+    cfg = _cfg(tmp_path, server, source, station, output={"dir": str(tmp_path / "out")}, **REAL)
+    assert _fetch(cfg, "--what", "soundings", "-q") == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("error: ")
+    assert re.search(expected, err) and not (tmp_path / "soundings").exists()
+
+
+def test_fetch_without_what_fetches_what_the_config_names(tmp_path, server, capsys, quick_backoff):
+    """No --what: analysis and forecast "none", soundings "wyoming": only the soundings are
+    fetched (one 503 retried), and the fetch entry has no gridded source."""
+    fetch = {"analysis": "none", "forecast": "none"}
+    cfg = _cfg(
+        tmp_path, server, "wyoming", WMO, fetch=fetch, output={"dir": str(tmp_path / "out")}, **REAL
+    )
+    _Handler.fail_first = {"/wsgi/sounding": 1}
+    assert _fetch(cfg) == 0
+    assert len(_Handler.requests) == 3  # 503, then 2 January 06 UTC, then 4 January 06 UTC
+    assert sorted(p.name for p in (tmp_path / "soundings").iterdir()) == [
+        f"{WMO}_20050102.nc",
+        f"{WMO}_20050104.nc",
+    ]
+    entry = _manifest(tmp_path)
+    assert entry["sources"] == {} and entry["soundings"]["fetched"] == 2
+    assert entry["bytes_downloaded"] == sum(len(b.encode()) for b in WYOMING.values())

@@ -146,15 +146,19 @@ def download(requests: list[Request], rep, jobs: int):
     return done, dl
 
 
-def _soundings(cfg, rep, day, dry_run, jobs) -> list[Path]:
+def _soundings(cfg, rep, day, dry_run, jobs) -> tuple[list[Path], int]:
+    """The soundings source through the shared downloader, with a progress bar of the bytes
+    the services announce; (written paths, bytes downloaded)."""
+    from pipeline.fetch import soundings
+
+    progress = ByteProgress(rep, None, "fetch soundings")
+    dl = Downloader(progress=progress)
     try:
-        soundings = importlib.import_module("pipeline.fetch.soundings")
-    except ModuleNotFoundError as err:
-        if err.name in ("pipeline.fetch.soundings",):
-            raise DataError("soundings source not available") from None
-        raise
-    days = None if day is None else [day]
-    return soundings.run(cfg, rep, days=days, dry_run=dry_run, jobs=jobs)
+        days = None if day is None else [day]
+        written = soundings.run(cfg, rep, days=days, dry_run=dry_run, jobs=jobs, downloader=dl)
+    finally:
+        progress.close()
+    return written, dl.bytes_read
 
 
 def run(
@@ -206,9 +210,10 @@ def run(
     todo = [r for reqs in plans.values() for r in reqs if not r.dest.exists()]
     remove_temporaries([r for reqs in plans.values() for r in reqs], rep)
     written, dl = download(todo, rep, jobs) if todo else ([], None)
-    if "soundings" in what:
-        written += _soundings(cfg, rep, day, False, jobs)
     read = 0 if dl is None else dl.bytes_read
+    if "soundings" in what:
+        sounding_files, sounding_bytes = _soundings(cfg, rep, day, False, jobs)
+        written, read = written + sounding_files, read + sounding_bytes
     rep.info(f"fetch: {len(written)} files written, {_size(read)} downloaded")
     update_manifest(
         cfg,

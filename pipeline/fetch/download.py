@@ -66,6 +66,8 @@ class Downloader:
         raise DataError(f"{what}: {last} after {self.tries} tries")
 
     def _read(self, resp) -> bytes:
+        if self.progress is not None:
+            self.progress.expect(int(resp.headers.get("Content-Length") or 0))
         chunks = []
         while block := resp.read(1 << 16):
             chunks.append(block)

@@ -1,6 +1,12 @@
 """`fetch --what soundings`: the radiosonde ascent nearest the launch hour of every history and
 campaign day, from IGRA2 (NCEI's station files, the history) or the University of Wyoming
-service (recent days), through siphon (DESIGN 4.5).
+service (recent days) (DESIGN 4.5).
+
+Every request goes through the shared :class:`pipeline.fetch.download.Downloader` (retries
+with back-off on timeouts and 5xx, one-line errors for 4xx and unreachable hosts, the bytes
+the progress bar shows). IGRA2 is one plain GET of the station's zip (siphon's IGRAUpperAir
+would add nothing but its transport: its parser misreads RELTIME); Wyoming is siphon's
+WyomingUpperAir (its request and TEXT:CSV parser) with its GET replaced by the downloader's.
 
 Keys: ``[fetch] soundings`` ("igra2" | "wyoming" | "none"), ``station`` (an IGRA2 id such as
 "ITM00016560" for IGRA2; a WMO number or ICAO id for Wyoming), ``sounding_tolerance_h`` (the
@@ -23,11 +29,12 @@ from __future__ import annotations
 import datetime as dt
 import fnmatch
 import io
-import re
 import time
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from types import SimpleNamespace
+from urllib.parse import quote
 
 import numpy as np
 import pandas as pd
@@ -35,6 +42,7 @@ import pandas as pd
 from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.days import all_days, launch_time
 from pipeline.errors import ConfigError, DataError, InputError
+from pipeline.fetch.download import Downloader, NotFound
 from pipeline.io.atomic import write_netcdf_atomic
 from pipeline.io.conventions import ZERO_CELSIUS_K
 from pipeline.io.manifest import update_manifest
@@ -107,72 +115,67 @@ def target_path(folder: Path, station: str, launch: np.datetime64) -> Path:
     return folder / f"{station}_{day}.nc"
 
 
-# ----------------------------------------------------------------------------- siphon
+# ----------------------------------------------------------------------------- services
 
 
-def _pointed(cls, url: str):
-    """siphon's endpoint class ``cls`` with its base URL replaced by ``url`` (a mirror or a
-    test server); siphon builds its request paths on that base."""
-    from siphon.http_util import HTTPEndPoint
-
-    class Pointed(cls):
-        def __init__(self):
-            cls.__init__(self)
-            HTTPEndPoint.__init__(self, url.rstrip("/") + "/")
-
-    return Pointed
+def service_url(cfg, source: str) -> str:
+    """The root of ``source`` ("igra2" | "wyoming") from ``[fetch]``."""
+    return (cfg.fetch.igra2_url if source == "igra2" else cfg.fetch.wyoming_url).rstrip("/")
 
 
-def _http_status(err: BaseException) -> int | None:
-    """The HTTP status in a siphon error ("Server Error (404: ...)" from requests' HTTPError)."""
-    hit = re.search(r"Server Error \(\s*(\d{3})", str(err.__cause__ or err))
-    return int(hit.group(1)) if hit else None
+def igra2_path(station: str) -> str:
+    """The station's period-of-record file under the IGRA2 root (NCEI's layout)."""
+    return f"data/data-por/{station}-data.txt.zip"
 
 
-def igra2_soundings(cfg, station: str) -> list[Sounding]:
-    """Every ascent of the IGRA2 station file of ``station`` (data/data-por/<id>-data.txt.zip,
-    one download through siphon's IGRAUpperAir endpoint), read by
-    :func:`pipeline.io.soundings.read_igra2`: siphon's own parser turns RELTIME 0515 into
-    00:51 (it zero-fills HHMM to five digits), so only its transport is used."""
-    from siphon.simplewebservice.igra2 import IGRAUpperAir
-
-    url = cfg.fetch.igra2_url.rstrip("/")
-    name = f"data/data-por/{station}-data.txt.zip"
+def igra2_soundings(cfg, station: str, dl: Downloader) -> list[Sounding]:
+    """Every ascent of the IGRA2 station file of ``station`` (one zip holding the station's
+    whole record, downloaded whole), read by :func:`pipeline.io.soundings.read_igra2`."""
+    url = f"{service_url(cfg, 'igra2')}/{igra2_path(station)}"
     try:
-        content = _pointed(IGRAUpperAir, url)().get_path(name).content
-    except OSError as err:  # requests' errors (HTTPError, ConnectionError, Timeout) are OSError
-        status = _http_status(err)
-        if status in (400, 404, 410):
-            raise InputError(
-                f"[fetch] station {station!r}: no IGRA2 station file {url}/{name} (HTTP "
-                f"{status}); expected an IGRA2 id such as ITM00016560 (igra2-station-list.txt)"
-            ) from None
-        raise DataError(f"IGRA2 {url}/{name}: {' '.join(str(err).split())}") from None
+        content = dl.get(url)
+    except NotFound:
+        raise InputError(
+            f"[fetch] station {station!r}: no IGRA2 station file {url} (HTTP 404); expected "
+            "an IGRA2 id such as ITM00016560 (igra2-station-list.txt)"
+        ) from None
     try:
         with zipfile.ZipFile(io.BytesIO(content)) as zf:
             text = zf.read(zf.infolist()[0]).decode("utf-8", errors="replace")
     except (zipfile.BadZipFile, IndexError) as err:
-        raise DataError(f"IGRA2 {url}/{name}: not a zipped station file ({err})") from None
-    return read_igra2(Path(name), text=text)
+        raise DataError(f"IGRA2 {url}: not a zipped station file ({err})") from None
+    return read_igra2(Path(igra2_path(station)), text=text)
 
 
-def wyoming_sounding(cfg, station: str, when: np.datetime64) -> Sounding | None:
+def wyoming_endpoint(url: str, dl: Downloader):
+    """siphon's WyomingUpperAir on ``url`` (a mirror or a test server), its one GET through
+    ``dl``: a 404 ("no data then") raises NotFound, other failures DataError."""
+    from siphon.simplewebservice.wyoming import WyomingUpperAir
+
+    class Endpoint(WyomingUpperAir):
+        def __init__(self):
+            super().__init__()
+            self._base = url.rstrip("/") + "/"
+
+        def get(self, path, params=None):
+            body = dl.get(quote(path, safe=":/?&=%"))  # siphon leaves the spaces in
+            return SimpleNamespace(content=body, text=body.decode("utf-8", errors="replace"))
+
+    return Endpoint
+
+
+def wyoming_sounding(cfg, station: str, when: np.datetime64, dl: Downloader) -> Sounding | None:
     """The Wyoming ascent of ``station`` at ``when`` through siphon's WyomingUpperAir (its
     TEXT:CSV); None if the service has none then (HTTP 404). Levels with their own positions
     and times (BUFR-era) keep them; otherwise the track is reconstructed from the winds over
     a nominal :data:`NOMINAL_ASCENT_M_S` ascent."""
-    from siphon.simplewebservice.wyoming import WyomingUpperAir
-
-    url = cfg.fetch.wyoming_url.rstrip("/")
-    endpoint = _pointed(WyomingUpperAir, url)
+    url = service_url(cfg, "wyoming")
     try:
-        df = endpoint.request_data(pd.Timestamp(when).to_pydatetime(), station)
-    except ValueError as err:
-        if _http_status(err) == 404:
-            return None
-        raise DataError(f"Wyoming {url}: {' '.join(str(err.__cause__ or err).split())}") from None
-    except OSError as err:
-        raise DataError(f"Wyoming {url}: cannot reach the service ({err})") from None
+        df = wyoming_endpoint(url, dl).request_data(pd.Timestamp(when).to_pydatetime(), station)
+    except NotFound:
+        return None
+    except (ValueError, KeyError) as err:  # pandas on an answer that is not the CSV
+        raise DataError(f"Wyoming {url}: not a TEXT:CSV ascent ({err})") from None
     u, v = wind_components(df["direction"].to_numpy(float), df["speed"].to_numpy(float))
     times = df["time"].to_numpy("datetime64[ns]")
     lat, lon = df["latitude"].to_numpy(float), df["longitude"].to_numpy(float)
@@ -213,16 +216,22 @@ def _nearest(soundings: list[Sounding], launch: np.datetime64, tolerance: np.tim
     return timed[int(np.argmin(gaps))]
 
 
-def _wyoming_day(cfg, station: str, launch: np.datetime64, tolerance: np.timedelta64):
-    """The Wyoming ascent nearest ``launch`` within ``tolerance``: the synoptic hours of the
-    window asked nearest first; (sounding or None, number of requests answered "no data")."""
+def synoptic_hours(launch: np.datetime64, tolerance: np.timedelta64) -> list[np.datetime64]:
+    """The synoptic hours whose ascents may be released within ``tolerance`` of ``launch``,
+    nearest first (the Wyoming requests of one day)."""
     step = np.timedelta64(SYNOPTIC_STEP_H, "h")
     day = launch.astype("datetime64[D]").astype("datetime64[ns]")
     hours = day + step * np.arange(-4, 9)
     hours = hours[np.abs(hours - launch) <= tolerance + RELEASE_BEFORE_NOMINAL]
+    return sorted(hours, key=lambda h: abs(h - launch))
+
+
+def _wyoming_day(cfg, station, launch, tolerance, dl: Downloader):
+    """The Wyoming ascent nearest ``launch`` within ``tolerance``: the synoptic hours of the
+    window asked nearest first; (sounding or None, number of requests answered "no data")."""
     none = 0
-    for when in sorted(hours, key=lambda h: abs(h - launch)):
-        s = wyoming_sounding(cfg, station, when)
+    for when in synoptic_hours(launch, tolerance):
+        s = wyoming_sounding(cfg, station, when, dl)
         if s is None:
             none += 1
         elif abs(s.launch_time - launch) <= tolerance:
@@ -232,13 +241,12 @@ def _wyoming_day(cfg, station: str, launch: np.datetime64, tolerance: np.timedel
 
 def sounding_attrs(s: Sounding, source: str, cfg) -> dict:
     """Global attributes of a fetched ascent's file (DESIGN 4.5: source URL, licence, time)."""
-    root = cfg.fetch.igra2_url if source == "igra2" else cfg.fetch.wyoming_url
     return {
         "title": f"radiosonde ascent of station {s.station}",
         "station": s.station,
         "positions": s.positions,
         "source": source,
-        "source_url": f"{root.rstrip('/')}/{s.path}",
+        "source_url": f"{service_url(cfg, source)}/{s.path}",
         "licence": LICENCES[source],
         "retrieved": pd.Timestamp.now("UTC").strftime("%Y-%m-%dT%H:%M:%SZ"),
     }
@@ -247,53 +255,78 @@ def sounding_attrs(s: Sounding, source: str, cfg) -> dict:
 # ----------------------------------------------------------------------------- command
 
 
-def run(cfg, rep, *, days=None, dry_run: bool = False, jobs: int = 4) -> list[Path]:
+def request_plan(cfg, station: str, todo) -> str:
+    """What fetching ``todo`` (launch times) will request, and the bytes where known (the
+    services publish no sizes, so only at download)."""
+    if cfg.fetch.soundings == "igra2":
+        return (
+            f"1 request, {service_url(cfg, 'igra2')}/{igra2_path(station)}: NCEI "
+            "serves one zip per station holding its whole record, downloaded whole (its size "
+            "is known when the download starts)"
+        )
+    tolerance = np.timedelta64(int(round(cfg.fetch.sounding_tolerance_h * 3600)), "s")
+    n = sum(len(synoptic_hours(t, tolerance)) for t in todo)
+    return (
+        f"at most {n} requests to {service_url(cfg, 'wyoming')} (the synoptic hours within the "
+        "tolerance, nearest first, until one has the ascent; one TEXT:CSV ascent each, size "
+        "known when it arrives)"
+    )
+
+
+def run(
+    cfg,
+    rep,
+    *,
+    days=None,
+    dry_run: bool = False,
+    jobs: int = 4,
+    downloader: Downloader | None = None,
+) -> list[Path]:
     """Fetch the soundings of ``days`` (None = every history and campaign day) into the
-    folder of ``[data] soundings``; the written paths. ``dry_run`` prints the plan only."""
+    folder of ``[data] soundings`` through ``downloader`` (default: a new one); the written
+    paths. ``dry_run`` prints the plan only (stdout). Records ``soundings`` in the
+    ``fetch`` entry of manifest.json."""
     t_start = time.monotonic()
     source, station = cfg.fetch.soundings, cfg.fetch.station.strip()
     if source == "none":
         rep.info("fetch: [fetch] soundings = none: no soundings fetched")
         return []
-    try:
-        import siphon  # noqa: F401
-    except ImportError:
-        raise DataError(
-            "fetch soundings needs siphon: install the `soundings` extra "
-            "(pip install 'balloon-pipeline[soundings]')"
-        ) from None
     if not station:
         raise ConfigError(
             f"{cfg.path}: [fetch] station: empty; expected the radiosonde station "
             "(an IGRA2 id such as ITM00016560, or a WMO number for wyoming)"
         )
+    if source == "wyoming":
+        try:
+            import siphon  # noqa: F401
+        except ImportError:
+            raise DataError(
+                "fetch soundings from wyoming needs siphon: install the `soundings` extra "
+                "(pip install 'balloon-pipeline[soundings]')"
+            ) from None
     folder, _ = sounding_folder(cfg)
     launches = launch_times(cfg, days)
     tolerance = np.timedelta64(int(round(cfg.fetch.sounding_tolerance_h * 3600)), "s")
     todo = [t for t in launches if not target_path(folder, station, t).is_file()]
     present = len(launches) - len(todo)
-    plan = (
-        f"1 station file ({cfg.fetch.igra2_url})"
-        if source == "igra2"
-        else f"one request per synoptic hour in the window ({cfg.fetch.wyoming_url})"
-    )
-    rep.info(
+    (rep.result if dry_run else rep.info)(
         f"fetch soundings ({source}, station {station}): {len(launches)} days, {present} "
-        f"present, {len(todo)} to fetch: {plan if todo else 'nothing'}; tolerance "
-        f"{cfg.fetch.sounding_tolerance_h:g} h; into {folder}"
+        f"present, {len(todo)} to fetch: {request_plan(cfg, station, todo) if todo else 'nothing'}"
+        f"; tolerance {cfg.fetch.sounding_tolerance_h:g} h; into {folder}"
     )
     if dry_run or not todo:
         return []
+    dl = downloader or Downloader()
     found: dict[np.datetime64, Sounding] = {}
     if source == "igra2":
-        ascents = igra2_soundings(cfg, station)
+        ascents = igra2_soundings(cfg, station, dl)
         for launch in todo:
             s = _nearest(ascents, launch, tolerance)
             if s is not None:
                 found[launch] = s
     else:
         with ThreadPoolExecutor(max_workers=max(1, int(jobs))) as pool:
-            answers = list(pool.map(lambda t: _wyoming_day(cfg, station, t, tolerance), todo))
+            answers = list(pool.map(lambda t: _wyoming_day(cfg, station, t, tolerance, dl), todo))
         if all(a is None for a, _ in answers) and all(n > 0 for _, n in answers):
             raise InputError(
                 f"[fetch] station {station!r}: the Wyoming service {cfg.fetch.wyoming_url} has "
@@ -323,11 +356,14 @@ def run(cfg, rep, *, days=None, dry_run: bool = False, jobs: int = 4) -> list[Pa
             + ", ".join(f"{d} ({r})" for d, r in list(missing.items())[:10])
             + (" ..." if len(missing) > 10 else "")
         )
-    update_manifest(
-        cfg,
-        "fetch-soundings",
-        timing_s=time.monotonic() - t_start,
-        skipped=missing,
-        extra={"source": source, "station": station, "written": [str(p) for p in written]},
-    )
+    record = {
+        "source": source,
+        "station": station,
+        "url": service_url(cfg, source),
+        "days": len(launches),
+        "fetched": len(written),
+        "missing": missing,
+        "timing_s": round(time.monotonic() - t_start, 3),
+    }
+    update_manifest(cfg, "fetch", extra={"soundings": record})
     return written
