@@ -193,7 +193,7 @@ class Fetch:
     half_width_deg: float = 4.0
     """Region fetched: site +- this in latitude and longitude, cropped on arrival. [deg]"""
     gfs_resolution_deg: float = 0.25
-    """GFS grid: 0.25 or 0.5 degrees."""
+    """GFS grid: 0.25, 0.5 or 1.0 degrees (the history's download volume: 1, 1/4, 1/16)."""
     gfs_url: str = "https://noaa-gfs-bdp-pds.s3.amazonaws.com"
     ecmwf_url: str = "https://data.ecmwf.int/forecasts"
     arco_url: str = "gs://gcp-public-data-arco-era5/ar/full_37-1h-0p25deg-chunk-1.zarr-v3"
@@ -534,10 +534,10 @@ def validate(cfg: Config) -> Config:
     fe = cfg.fetch
     require(fe.half_width_deg > 0, w, "fetch.half_width_deg", "> 0", fe.half_width_deg)
     require(
-        fe.gfs_resolution_deg in (0.25, 0.5),
+        fe.gfs_resolution_deg in (0.25, 0.5, 1.0),
         w,
         "fetch.gfs_resolution_deg",
-        "0.25 or 0.5",
+        "0.25, 0.5 or 1.0",
         fe.gfs_resolution_deg,
     )
     require(

@@ -3,6 +3,7 @@ data GRIB2 + .index, an ARCO-like zarr store): plan, crop, files the stages read
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 import json
 import os
@@ -104,6 +105,23 @@ def archive(tmp_path_factory):
         write_archive(root / "gfs", tiny_forecast(), "gfs", GFS_LEVELS, runs)
         write_zarr(root / "arco.zarr", tiny_analysis(), ERA5_LEVELS)
         yield root, srv, url
+
+
+def test_gfs_grids_name_their_files_and_cost():
+    """0.25, 0.5 and 1 degree: the archive's file names, and the dry-run bytes in the ratio
+    of the global point counts (16 : 4 : 1)."""
+    cfg = load_config(ROOT / "configs" / "tiny.toml")
+    needs = needs_of(cfg, dt.date(2025, 2, 1))
+    plans = {
+        res: gfs.plan(needs, dataclasses.replace(cfg.fetch, gfs_resolution_deg=res))
+        for res in (0.25, 0.5, 1.0)
+    }
+    for res, name in ((0.25, "0p25"), (0.5, "0p50"), (1.0, "1p00")):
+        assert all(f".pgrb2.{name}.f" in u for r in plans[res] for u in r.urls)
+    assert plans[1.0][0].dest.name.startswith("forecast_gfs1p00_")
+    cost = {res: sum(r.estimated_bytes for r in reqs) for res, reqs in plans.items()}
+    assert cost[0.25] / cost[1.0] == pytest.approx(16, rel=0.02)
+    assert cost[0.5] / cost[1.0] == pytest.approx(4, rel=0.02)
 
 
 def test_plan_is_the_coverage_rule():

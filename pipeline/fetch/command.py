@@ -17,6 +17,7 @@ from pipeline.coverage import iso
 from pipeline.errors import ConfigError, DataError, InputError
 from pipeline.fetch.download import Downloader
 from pipeline.fetch.needs import Needs, Request, needs_of
+from pipeline.io.atomic import remove_temporaries
 from pipeline.io.manifest import update_manifest
 from pipeline.report import ByteProgress
 
@@ -75,14 +76,6 @@ def check_published(plans: dict[str, list[Request]], cfg, now_s: float) -> None:
                 f"{name}: {what} is not in the archive yet (from {iso(available_at(first, cfg))}"
                 f": {why}); `nightly --fetch` takes what exists"
             )
-
-
-def remove_temporaries(requests: list[Request], rep) -> None:
-    """Delete what an interrupted atomic write of a planned file left (``.NAME.*.tmp``)."""
-    for r in requests:
-        for tmp in r.dest.parent.glob(f".{r.dest.name}.*.tmp"):
-            tmp.unlink(missing_ok=True)
-            rep.detail(f"removed {tmp} (left by an interrupted fetch)")
 
 
 def plan_text(plans: dict[str, list[Request]], needs: Needs, skipped_future: int = 0) -> str:
@@ -208,7 +201,7 @@ def run(
         return []
     rep.info(text)
     todo = [r for reqs in plans.values() for r in reqs if not r.dest.exists()]
-    remove_temporaries([r for reqs in plans.values() for r in reqs], rep)
+    remove_temporaries([r.dest for reqs in plans.values() for r in reqs], rep)
     written, dl = download(todo, rep, jobs) if todo else ([], None)
     read = 0 if dl is None else dl.bytes_read
     if "soundings" in what:

@@ -1,9 +1,9 @@
 """NOAA GFS from NOAA's open-data bucket (AWS ``noaa-gfs-bdp-pds``), message by message.
 
 Layout ``gfs.YYYYMMDD/HH/atmos/gfs.tHHz.pgrb2.0p25.fFFF`` with a wgrib2 ``.idx`` beside
-each file (``0p50`` at 0.5 degrees); older days lack the ``atmos/`` folder, so a missing
-inventory is tried there too (as herbie does). The bucket starts on 2021-01-01; runs at 00,
-06, 12 and 18 UTC; 3-hourly steps are read (hourly exist to 120 h at 0.25 degrees).
+each file (``0p50`` at 0.5 degrees, ``1p00`` at 1); older days lack the ``atmos/`` folder,
+so a missing inventory is tried there too (as herbie does). The bucket starts on 2021-01-01;
+runs at 00, 06, 12 and 18 UTC; 3-hourly steps are read (hourly exist to 120 h at 0.25 deg).
 Pressure levels of pgrb2 (v16, since March 2021) from 1000 to 1 hPa; the 0.4-0.01 hPa
 levels are not used.
 """
@@ -28,7 +28,9 @@ LEVELS_HPA = (
     250, 200, 150, 100, 70, 50, 40, 30, 20, 15, 10, 7, 5, 3, 2, 1,
 )  # fmt: skip
 VARIABLES = ("UGRD", "VGRD", "TMP", "HGT")
-MESSAGE_BYTES = {0.25: 850_000, 0.5: 212_000}
+RESOLUTION_NAMES = {0.25: "0p25", 0.5: "0p50", 1.0: "1p00"}
+"""Grid step [deg] -> the name in the archive's file names."""
+MESSAGE_BYTES = {0.25: 850_000, 0.5: 212_000, 1.0: 53_000}
 """Typical size of one global upper-air message [bytes], for --dry-run (the download reads
 the real sizes from the inventories): a real 1-degree inventory (gfs.t12z.pgrb2.1p00.f000,
 9 Nov 2026) has UGRD and VGRD at 250 mb of 52 748 and 54 083 bytes; times the point
@@ -37,7 +39,7 @@ count, 16 at 0.25 degrees and 4 at 0.5."""
 
 def file_url(base: str, init_s: float, step_s: float, resolution_deg: float, atmos=True) -> str:
     t = np.datetime64(int(init_s), "s").astype(dt.datetime)
-    res = "0p25" if resolution_deg == 0.25 else "0p50"
+    res = RESOLUTION_NAMES[resolution_deg]
     folder = f"gfs.{t:%Y%m%d}/{t:%H}/" + ("atmos/" if atmos else "")
     return f"{base.rstrip('/')}/{folder}gfs.t{t:%H}z.pgrb2.{res}.f{int(step_s // 3600):03d}"
 
@@ -51,7 +53,7 @@ def plan(needs: Needs, settings) -> list[Request]:
     out = []
     for init_s, steps in runs.items():
         n = len(steps) * len(levels) * len(VARIABLES)
-        stem = f"gfs{'' if res == 0.25 else '0p50'}_{stamp(init_s)}"
+        stem = f"gfs{'' if res == 0.25 else RESOLUTION_NAMES[res]}_{stamp(init_s)}"
         out.append(
             Request(
                 source=NAME,

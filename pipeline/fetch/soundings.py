@@ -43,7 +43,7 @@ from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.days import all_days, launch_time
 from pipeline.errors import ConfigError, DataError, InputError
 from pipeline.fetch.download import Downloader, NotFound
-from pipeline.io.atomic import write_netcdf_atomic
+from pipeline.io.atomic import remove_temporaries, write_netcdf_atomic
 from pipeline.io.conventions import ZERO_CELSIUS_K
 from pipeline.io.manifest import update_manifest
 from pipeline.io.soundings import Sounding, read_igra2, sounding_dataset, wind_components
@@ -316,6 +316,7 @@ def run(
     )
     if dry_run or not todo:
         return []
+    remove_temporaries([target_path(folder, station, t) for t in todo], rep)
     dl = downloader or Downloader()
     found: dict[np.datetime64, Sounding] = {}
     if source == "igra2":

@@ -37,6 +37,23 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
             tmp_path.unlink()
 
 
+def temporaries(path: str | Path) -> list[Path]:
+    """What interrupted atomic writes of ``path`` left beside it (a killed process cannot
+    remove them itself); ``path`` may be a folder: then every such file in it."""
+    path = Path(path)
+    if path.is_dir():
+        return sorted(path.glob(".*.tmp"))
+    return sorted(path.parent.glob(f".{path.name}.*.tmp"))
+
+
+def remove_temporaries(paths, rep) -> None:
+    """Delete :func:`temporaries` of every path (file or folder) in ``paths``."""
+    for path in paths:
+        for tmp in temporaries(path):
+            tmp.unlink(missing_ok=True)
+            rep.detail(f"removed {tmp} (left by an interrupted write)")
+
+
 def write_text_atomic(path: str | Path, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     with atomic_path(path) as tmp:

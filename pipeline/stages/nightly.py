@@ -23,6 +23,7 @@ from pipeline.atmosphere.wind_field import to_seconds
 from pipeline.coverage import forecast_availability
 from pipeline.days import campaign_days, slowest_flight_s
 from pipeline.errors import DataError
+from pipeline.io import atomic
 from pipeline.io.manifest import update_manifest
 from pipeline.io.products import outputs_synthetic
 from pipeline.io.readers import open_forecast
@@ -31,7 +32,6 @@ from pipeline.outputs import CAMPAIGN_RECORDING, DECISIONS_NAME, RECORDINGS_DIR
 from pipeline.stages.record import day_recording_path, read_decisions
 from pipeline.stages.run_all import run_steps, standard_steps
 
-TEMPORARY_GLOB = ".*.tmp"
 """Names pipeline.io.atomic gives its temporary files (``.NAME.RANDOM.tmp``)."""
 
 
@@ -67,10 +67,7 @@ def latest_forecast_day(cfg) -> dt.date:
 
 def remove_temporaries(out_dir: Path, rep) -> None:
     """Delete the temporary files of interrupted atomic writes under ``out_dir``."""
-    for folder in (out_dir, out_dir / RECORDINGS_DIR):
-        for tmp in sorted(folder.glob(TEMPORARY_GLOB)):
-            tmp.unlink(missing_ok=True)
-            rep.detail(f"removed {tmp} (left by an interrupted run)")
+    atomic.remove_temporaries((out_dir, out_dir / RECORDINGS_DIR), rep)
 
 
 def summary_text(cfg, day: dt.date) -> str:
