@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import rerun as rr
 import rerun.blueprint as rrb
 
@@ -50,7 +51,7 @@ MAP_GRID_COLOR = (75, 75, 75)
 MAP_TEXT_COLOR = (200, 200, 200)
 NO_DATA_COLOR = (110, 110, 110)
 NOTE_COLOR = (170, 170, 170)
-TABLE_SHARE = 0.37
+TABLE_SHARE = 0.41
 """Height share of the decision table in the left column (the map takes the rest), plus
 NOTE_SHARE per line of notes (updates without data) below the table."""
 NOTE_SHARE = 0.026
@@ -75,6 +76,11 @@ class DayData:
         the decisions.csv row of each lead (L,), NaN where empty. [-, kg]
     decision : confirm | board | stop | no-data (L,); reason : why, "" if nothing to say (L,).
     usable : 1.0 / 0.0 / NaN (not told): the run was usable before the decision was due (L,).
+    acting : index of the update the board acts on, the last one usable in time
+        (:func:`pipeline.stages.decide.last_usable`), -1 when none was; the actual
+        trajectory is the one flown at its f_opt (the shortest lead's when none was usable).
+    run_init, issued_at : each update's run init and init + dissemination delay (L,)
+        datetime64[ns], NaT where not told; decision_due : launch - decision_lead_h.
     actual_success : success | failure | unknown | pending (L,).
     stats_altitude_m (S,), std_east_m_s, std_north_m_s : the fitted error std of each lead's
         source (L, S). [m, m s-1]
@@ -120,6 +126,10 @@ class DayData:
     mean_east_m_s: np.ndarray | None = None
     mean_north_m_s: np.ndarray | None = None
     bias_corrected: bool = False
+    acting: int = -1
+    run_init: np.ndarray | None = None
+    issued_at: np.ndarray | None = None
+    decision_due: np.datetime64 | None = None
 
     @property
     def lead_names(self) -> list[str]:
@@ -169,22 +179,58 @@ def usable_text(value: float) -> str:
 
 
 DECISION_TEXT = {"confirm": "**CONFIRM**", "board": "board", "stop": "**STOP**"}
+ACTING_MARK = "▶"
+"""Marks the row of the update the board acts on in the day's table."""
+
+
+def decision_text(decision: str) -> str:
+    return DECISION_TEXT.get(decision, f"**{decision.upper()}**")
+
+
+def utc_text(time, fmt: str = "%m-%d %H:%M") -> str:
+    """A datetime64 as UTC text ("01-19 18:00"), "-" for NaT or None."""
+    if time is None or np.isnat(np.datetime64(time)):
+        return "-"
+    return pd.Timestamp(time).strftime(fmt)
+
+
+def _times(data: DayData, times) -> np.ndarray:
+    n = len(data.leads_h)
+    return np.full(n, np.datetime64("NaT"), "datetime64[ns]") if times is None else times
+
+
+def acting_markdown(data: DayData) -> str:
+    """Which update the board acts on: the last one usable before the decision was due, its
+    run and issue time and its decision; or that no update was usable in time."""
+    due = f"the decision due {utc_text(data.decision_due, '%Y-%m-%d %H:%M')} UTC"
+    names = data.lead_names
+    if data.acting < 0:
+        return (
+            f"**No update was usable before {due}**; the actual flight shown is "
+            f"{names[-1]}'s f_opt."
+        )
+    i = data.acting
+    run = utc_text(_times(data, data.run_init)[i], "%Y-%m-%d %H UTC")
+    issued = utc_text(_times(data, data.issued_at)[i], "%Y-%m-%d %H:%M UTC")
+    return (
+        f"{ACTING_MARK} **The board acts on {names[i]}: {decision_text(str(data.decision[i]))}**"
+        f" (run {run}, issued {issued}; the last update usable before {due}); "
+        f"the actual flight (red) is at its f_opt."
+    )
 
 
 def summary_markdown(data: DayData) -> str:
-    """The decision table of the day (markdown): the data label, one row per forecast
-    update, then why each update without data has none."""
+    """The decision table of the day (markdown): the data label, which update the board acts
+    on, one row per forecast update, then why each update without data has none."""
     day = str(data.day.astype("datetime64[m]")).replace("T", " ")
-    label = (
-        "**SYNTHETIC WORLD** (embedded synthetic atmosphere, not real data)"
-        if data.synthetic
-        else "real data"
-    )
+    label = "**SYNTHETIC WORLD** (not real data)" if data.synthetic else "real data"
+    issued = _times(data, data.issued_at)
     rows = [
-        f"| {name} | {usable_text(data.usable[i])} | {_format(data.p_opt[i], '.3f')} | "
-        f"{_format(data.threshold[i], '.3f')} | "
-        f"{DECISION_TEXT.get(str(data.decision[i]), '**' + str(data.decision[i]).upper() + '**')}"
-        f" | {_format(100 * data.f_opt[i], '.2f')} | {_format(data.m_gas_opt_kg[i], '.1f')} | "
+        f"| {f'**{ACTING_MARK} {name}**' if i == data.acting else name} | "
+        f"{utc_text(issued[i])} | {usable_text(data.usable[i])} | "
+        f"{_format(data.p_opt[i], '.3f')} | {_format(data.threshold[i], '.3f')} | "
+        f"{decision_text(str(data.decision[i]))} | {_format(100 * data.f_opt[i], '.2f')} | "
+        f"{_format(data.m_gas_opt_kg[i], '.1f')} | "
         f"{_format(data.dm_lower_kg[i], '+.1f')} | {_format(data.dm_upper_kg[i], '+.1f')} | "
         f"{data.actual_success[i]} |"
         for i, name in enumerate(data.lead_names)
@@ -198,9 +244,10 @@ def summary_markdown(data: DayData) -> str:
         f"### Launch {day} UTC, {data.site_name}\n\n"
         f"{label}. Zone {data.h1_m / 1e3:g}-{data.h2_m / 1e3:g} km, p0 = {data.p0:g}; "
         "gas margins keep P_hat >= p0 (Eq. 24).\n\n"
-        "| update | usable | P_opt | threshold | decision | f_opt % | M_gas kg | "
+        f"{acting_markdown(data)}\n\n"
+        "| update | issued UTC | usable | P_opt | threshold | decision | f_opt % | M_gas kg | "
         "dM lower kg | dM upper kg | outcome |\n"
-        "|---|---|--:|--:|---|--:|--:|--:|--:|---|\n"
+        "|---|---|---|--:|--:|---|--:|--:|--:|--:|---|\n"
         + "\n".join(rows)
         + "\n"
         + ("\n" + "\n".join(notes) + "\n" if notes else "")

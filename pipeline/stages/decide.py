@@ -124,11 +124,19 @@ def outcome_counts(decision, outcome, pending=None) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def usable_flags(df: pd.DataFrame) -> np.ndarray | None:
+    """decisions.csv ``usable`` as booleans (written True/False, read back as bool or text);
+    None when the column is absent."""
+    if "usable" not in df:
+        return None
+    return df["usable"].astype(str).str.lower().isin(["true", "1", "1.0"]).to_numpy()
+
+
 def last_usable(df: pd.DataFrame) -> pd.DataFrame:
     """Per day the update of the shortest lead among those usable before the decision was
     due (column ``usable``; every update when the column is absent)."""
-    usable = df["usable"].astype(str).str.lower().isin(["true", "1"]) if "usable" in df else None
-    pool = df if usable is None else df[usable.to_numpy()]
+    usable = usable_flags(df)
+    pool = df if usable is None else df[usable]
     return pool.loc[pool.groupby("day")["lead_h"].idxmin()]
 
 

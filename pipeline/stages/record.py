@@ -4,7 +4,8 @@ Reads OUT/decisions.csv, OUT/optimize.nc, OUT/error_stats.nc and OUT/campaign.cs
 one recording per campaign day (`recordings/YYYY-MM-DD.rrd`, or only ``day``) and the
 campaign recording (`recordings/campaign.rrd`). The actual trajectory of a day is the one
 flown with the f_opt of the last forecast update usable before the decision was due
-(:func:`pipeline.stages.decide.last_usable`).
+(:func:`pipeline.stages.decide.last_usable`), the update the board acts on; when no update
+was usable in time, that of the shortest lead.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from pipeline.outputs import (
 )
 from pipeline.recording.campaign import CampaignData, write_campaign_recording
 from pipeline.recording.day import DayData, write_day_recording
-from pipeline.stages.decide import last_usable
+from pipeline.stages.decide import last_usable, usable_flags
 
 
 def day_recording_path(out_dir: Path, day: dt.date) -> Path:
@@ -49,6 +50,15 @@ def read_decisions(path: Path) -> pd.DataFrame:
 def lead_sources(rows: pd.DataFrame) -> list[str]:
     """The error_stats.nc source "fc-LL" of each distinct lead of decisions rows, in order."""
     return [f"fc-{int(lead):02d}" for lead in dict.fromkeys(rows["lead_h"])]
+
+
+def utc_times(rows: pd.DataFrame, column: str) -> np.ndarray:
+    """An ISO UTC column of decisions.csv ("2007-01-19T18:00:00Z") as datetime64[ns], NaT
+    where empty or absent."""
+    if column not in rows:
+        return np.full(len(rows), np.datetime64("NaT"), dtype="datetime64[ns]")
+    times = pd.to_datetime(rows[column], utc=True, errors="coerce").dt.tz_localize(None)
+    return times.to_numpy(dtype="datetime64[ns]")
 
 
 def day_data(
@@ -68,7 +78,9 @@ def day_data(
     if missing:
         raise DataError(f"{stats.path}: source: {missing} missing (have {stats.sources})")
     j = [stats.sources.index(n) for n in lead_sources(rows)]
-    last = int(np.flatnonzero(rows["lead_h"].to_numpy() == last_usable(rows)["lead_h"].iloc[0])[0])
+    acting = last_usable(rows)["lead_h"].to_numpy()
+    acting_i = int(np.flatnonzero(leads == acting[0])[0]) if acting.size else -1
+    usable = usable_flags(rows)
     col = {
         c: rows[c].to_numpy(dtype=np.float64)
         for c in (
@@ -96,14 +108,19 @@ def day_data(
         lat_pred_deg=o["lat_pred"].to_numpy(),
         lon_pred_deg=o["lon_pred"].to_numpy(),
         t_h_s=o["t_h"].to_numpy(),
-        lat_actual_deg=o["lat_actual"].to_numpy()[last],
-        lon_actual_deg=o["lon_actual"].to_numpy()[last],
+        lat_actual_deg=o["lat_actual"].to_numpy()[acting_i],
+        lon_actual_deg=o["lon_actual"].to_numpy()[acting_i],
         free_lift=o["free_lift"].values.astype(np.float64),
         p_hat=o["p_hat"].to_numpy(),
         p_good=o["p_good"].to_numpy(),
         decision=rows["decision"].to_numpy(dtype=str),
         reason=rows["reason"].to_numpy(dtype=str),
-        usable=rows["usable"].to_numpy(dtype=np.float64),
+        usable=np.full(leads.size, np.nan) if usable is None else usable.astype(np.float64),
+        acting=acting_i,
+        run_init=utc_times(rows, "run_init"),
+        issued_at=utc_times(rows, "issued_at"),
+        decision_due=np.datetime64(rows["day"].iloc[0], "ns")
+        - np.timedelta64(int(round(cfg.schedule.decision_lead_h * 3600)), "s"),
         actual_success=rows["actual_success"].to_numpy(dtype=str),
         stats_altitude_m=stats.altitude_m,
         std_east_m_s=stats.std_east[j],
