@@ -2,7 +2,8 @@
 
 On a ``day`` timeline (launch datetimes), per forecast update (lead): the decision (Sec. IV:
 confirm, board, stop, or no-data when the update had none) and the outcome of the actual
-trajectory at f_opt (success, failure, unknown, pending) as coloured lanes, one block a day;
+trajectory at f_opt (success, failure, unknown, pending) as coloured lanes, one block a day,
+with a lane ``last_usable`` for the update the board acts on (Table 3's "last" row);
 P_opt against its threshold; the running Brier score of P_opt as a forecast of the outcome.
 Beside them a summary (the synthetic/real label, decision and outcome counts per update,
 why updates had no data, the post-flight table campaign.csv of Table 3) and the decisions
@@ -51,6 +52,8 @@ class CampaignData:
     decision : (D, L) confirm | board | stop | no-data; reason : (D, L) text.
     actual_success : (D, L) success | failure | unknown | pending.
     post_flight : campaign.csv (the post-flight table, Table 3).
+    acting : (D,) lead index of the update the board acts on each day, the last one usable
+        before the decision was due (:func:`pipeline.stages.decide.last_usable`); -1 when none.
     """
 
     days: np.ndarray
@@ -62,10 +65,17 @@ class CampaignData:
     actual_success: np.ndarray
     post_flight: pd.DataFrame
     synthetic: bool = False
+    acting: np.ndarray | None = None
 
     @property
     def lead_names(self) -> list[str]:
         return [f"fc-{int(lead):02d}" for lead in self.leads_h]
+
+    def acted_on(self, values: np.ndarray) -> np.ndarray:
+        """Per day the value of the update the board acts on ("" when none was usable)."""
+        acting = np.full(self.days.size, -1) if self.acting is None else np.asarray(self.acting)
+        picked = values[np.arange(self.days.size), np.maximum(acting, 0)]
+        return np.where(acting >= 0, picked, "")
 
 
 def outcome_values(actual_success) -> np.ndarray:
@@ -108,6 +118,10 @@ def _time_axis(days: np.ndarray) -> rrb.TimeAxis:
     )
 
 
+ACTED_LANE = "last_usable"
+"""The lane of the update the board acts on each day (sorted below the fc-LL lanes)."""
+
+
 def _log_lanes(
     rec: rr.RecordingStream,
     root: str,
@@ -116,13 +130,15 @@ def _log_lanes(
     states: np.ndarray,
     config: rr.StateConfiguration,
 ) -> None:
-    """One lane per lead: the day's state from launch for BLOCK, then a gap."""
-    for j, name in enumerate(data.lead_names):
+    """One lane per lead, and one of the update the board acts on: the day's state from
+    launch for BLOCK, then a gap."""
+    lanes = np.column_stack([states, data.acted_on(states)])
+    for j, name in enumerate([*data.lead_names, ACTED_LANE]):
         entity = f"{root}/{name}"
         rec.log(entity, config, static=True)
-        for i in np.flatnonzero(states[:, j] != ""):
+        for i in np.flatnonzero(lanes[:, j] != ""):
             rec.set_time(DAY_TIMELINE, timestamp=days[i])
-            rec.log(entity, rr.StateChange(state=str(states[i, j])))
+            rec.log(entity, rr.StateChange(state=str(lanes[i, j])))
             rec.set_time(DAY_TIMELINE, timestamp=days[i] + BLOCK)
             rec.log(entity, rr.StateChange.from_fields(clear_unset=True))
     rec.reset_time()
@@ -154,15 +170,22 @@ def decision_text(data: CampaignData) -> tuple[np.ndarray, list[str], list[str]]
 
 def counts_table(data: CampaignData) -> str:
     """Markdown: per update its threshold and the number of days of each decision and
-    outcome (headers as the lanes' labels)."""
+    outcome (headers as the lanes' labels), last the update the board acts on each day."""
     head = "| update | threshold | " + " | ".join((*DECISION_LABELS, *OUTCOME_LABELS)) + " |\n"
     head += "|---|--:|" + "--:|" * (len(DECISIONS) + len(OUTCOMES)) + "\n"
+    lanes = [
+        (data.lead_names[j], data.decision[:, j], data.actual_success[:, j], j)
+        for j in range(len(data.leads_h))
+    ]
+    lanes.append(
+        (ACTED_LANE, data.acted_on(data.decision), data.acted_on(data.actual_success), None)
+    )
     rows = []
-    for j, name in enumerate(data.lead_names):
-        thr = data.threshold[:, j]
+    for name, decision, outcome, j in lanes:
+        thr = data.threshold[:, j] if j is not None else np.array([np.nan])
         thr_text = f"{np.nanmedian(thr):.3f}" if np.isfinite(thr).any() else "-"
-        counts = [int(np.sum(data.decision[:, j] == d)) for d in DECISIONS]
-        counts += [int(np.sum(data.actual_success[:, j] == o)) for o in OUTCOMES]
+        counts = [int(np.sum(decision == d)) for d in DECISIONS]
+        counts += [int(np.sum(outcome == o)) for o in OUTCOMES]
         rows.append(f"| {name} | {thr_text} | " + " | ".join(map(str, counts)) + " |")
     return head + "\n".join(rows) + "\n"
 
@@ -199,7 +222,9 @@ def summary_markdown(data: CampaignData) -> str:
         for a, b in zip((*DECISION_LABELS, *OUTCOME_LABELS), (*DECISIONS, *OUTCOMES), strict=True)
     )
     return (
-        f"### Campaign {span}\n\n{label}\n\nDays per update ({key}):\n\n"
+        f"### Campaign {span}\n\n{label}\n\nDays per update ({key}); {ACTED_LANE} is "
+        "the update the board acts on each day, the last one usable before the decision "
+        "was due:\n\n"
         + counts_table(data)
         + ("\n**Updates without data**\n\n" + "\n".join(no_data) + "\n" if no_data else "")
     )
@@ -226,8 +251,8 @@ def campaign_blueprint(data: CampaignData) -> rrb.Blueprint:
             rrb.Vertical(
                 rrb.StateTimelineView(
                     origin="decision",
-                    name="Decision per forecast update: C confirm, B board, S stop, N no data"
-                    + tag,
+                    name="Decision per forecast update (last_usable: the one the board acts "
+                    "on): C confirm, B board, S stop, N no data" + tag,
                     time_view=axis,
                 ),
                 rrb.StateTimelineView(
@@ -252,7 +277,7 @@ def campaign_blueprint(data: CampaignData) -> rrb.Blueprint:
                         plot_legend=rrb.PlotLegend(corner="RightTop"),
                     ),
                 ),
-                row_shares=[1.0, 1.0, 1.15],
+                row_shares=[1.3, 1.3, 1.0],
             ),
             rrb.Tabs(
                 rrb.TextDocumentView(origin="summary", name=f"Summary{tag}"),

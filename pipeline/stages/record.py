@@ -151,6 +151,11 @@ def campaign_data(
     def place_text(values):
         return place(np.asarray(values, dtype=object), np.full(grid.shape, "", dtype=object))
 
+    acted = last_usable(decisions)
+    acting = np.full(days.size, -1)
+    acting[np.searchsorted(days, acted["day"].to_numpy(dtype="datetime64[ns]"))] = np.searchsorted(
+        -leads, -acted["lead_h"].to_numpy(dtype=np.int64)
+    )
     table = products.read_campaign(campaign_csv)
     return CampaignData(
         days=days,
@@ -162,6 +167,7 @@ def campaign_data(
         actual_success=place_text(decisions["actual_success"].to_numpy()).astype(str),
         post_flight=table,
         synthetic=synthetic,
+        acting=acting,
     )
 
 
