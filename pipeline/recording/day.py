@@ -39,7 +39,7 @@ from pipeline.recording.geomap import (
     grid_lines,
     text_strokes,
 )
-from pipeline.recording.plot2d import PlotFrame, log_axes, log_legend, nice_ticks
+from pipeline.recording.plot2d import PlotFrame, log_axes, log_curves, log_legend, nice_ticks
 from pipeline.stats.dispersion import dispersion_ellipse, ellipse_polygon
 
 EXTRA_ELLIPSE_ALTITUDES_M = (5000.0, 10000.0, 15000.0)
@@ -585,19 +585,7 @@ def _log_profile(
         ),
         static=True,
     )
-    for i, name in enumerate(data.lead_names):
-        keep = [(s, w) for s, w in zip(strips[i], widths, strict=True) if len(s) > 1]
-        if keep:
-            rec.log(
-                f"{entity}/curves/{name}",
-                rr.LineStrips2D(
-                    [s for s, _ in keep],
-                    radii=[rr.Radius.ui_points(w) for _, w in keep],
-                    colors=[colors[i]],
-                    draw_order=1.0,
-                ),
-                static=True,
-            )
+    log_curves(rec, entity, data.lead_names, colors, strips, widths)
     zone = f"zone {data.h1_m / 1e3:g}-{data.h2_m / 1e3:g} km"
     log_legend(
         rec,

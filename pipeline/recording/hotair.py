@@ -65,29 +65,73 @@ def _log_plan(rec, plan) -> None:
             f"run {k} heat input [W]",
             NONLINEAR_RGB,
         )
-        rec.log(
-            f"log/run_{k}",
-            rr.TextLog(
-                f"run {k}: switches {np.round(r.solution.switch_times_s, 1).tolist()} s, "
-                f"z mismatch {r.z_mismatch_m:.0f} m",
-                level=rr.TextLogLevel.INFO,
-            ),
-            static=True,
-        )
+    rec.log("runs", rr.TextDocument(runs_markdown(plan), media_type="text/markdown"), static=True)
+
+
+def runs_markdown(plan) -> str:
+    """One row per run of the refinement loop: its burner switch times and z mismatch."""
+    rows = [
+        f"| {k} | {', '.join(f'{t:.1f}' for t in r.solution.switch_times_s) or '-'} | "
+        f"{r.z_mismatch_m:.0f} |"
+        for k, r in enumerate(plan.runs, 1)
+    ]
+    return "| run | switches [s] | z mismatch [m] |\n|--:|---|--:|\n" + "\n".join(rows) + "\n"
+
+
+def _trajectories_km(plan) -> np.ndarray:
+    """Every point of every run's nonlinear and linear trajectory and the target. [km]"""
+    parts = [plan.runs[0].problem.target_xyz_m[None, :]]
+    for r in plan.runs:
+        parts += [r.flight.states[:, :3], r.solution.states[:, :3] + r.problem.target_xyz_m]
+    pts = np.vstack(parts) / 1e3
+    return pts[np.all(np.isfinite(pts), axis=-1)]
+
+
+def eye_controls(plan) -> rrb.EyeControls3D:
+    """A 3-D eye framing every trajectory: looking at their centre from the south-west,
+    above, at twice their extent."""
+    pts = _trajectories_km(plan)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = (lo + hi) / 2
+    extent = float(max(np.linalg.norm(hi - lo), 1e-3))
+    direction = np.array([-1.0, -1.0, 0.8]) / np.linalg.norm([-1.0, -1.0, 0.8])
+    return rrb.EyeControls3D(
+        position=centre + 1.1 * extent * direction, look_target=centre, eye_up=(0.0, 0.0, 1.0)
+    )
 
 
 def write_hotair_recording(path: str | Path, plan) -> Path:
     """Write OUT/recordings/hotair.rrd for a refinement-loop Plan (pipeline.hotair.refine)."""
+    t_s = np.asarray(plan.runs[0].problem.t_s, dtype=np.float64)
+    whole = rrb.TimeAxis(
+        view_range=rr.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=float(t_s[0])),
+            end=rrb.TimeRangeBoundary.absolute(seconds=float(t_s[-1])),
+        )
+    )
+    key = "orange nonlinear, blue linear model, one curve per run"
+
+    def series(origin: str, name: str) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(
+            origin=origin, name=name, axis_x=whole, plot_legend=rrb.PlotLegend(visible=False)
+        )
+
     blueprint = rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="world", name="trajectory [km]"),
-            rrb.Vertical(
-                rrb.TimeSeriesView(origin="z", name="z [m]"),
-                rrb.TimeSeriesView(origin="lambda6", name="lambda_6"),
-                rrb.TimeSeriesView(origin="input", name="heat input [W]"),
-                rrb.TextLogView(origin="log", name="runs"),
+            rrb.Spatial3DView(
+                origin="world", name=f"trajectory [km]: {key}", eye_controls=eye_controls(plan)
             ),
-        )
+            rrb.Vertical(
+                series("z", "altitude z [m]: orange nonlinear, blue linear"),
+                series("lambda6", "costate lambda_6 per run (grey: switching value)"),
+                series("input", "burner heat input [W] per run"),
+                rrb.TextDocumentView(origin="runs", name="runs of the refinement loop"),
+                row_shares=[1.0, 1.0, 1.0, 0.9],
+            ),
+        ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="hidden"),
     )
     rec = new_recording("hotair")
     return save_recording(rec, path, blueprint=blueprint, log=lambda r: _log_plan(r, plan))

@@ -147,3 +147,29 @@ def log_legend(
         ),
         static=True,
     )
+
+
+def log_curves(
+    rec: rr.RecordingStream,
+    entity: str,
+    names: list[str],
+    colors,
+    strips: list[list[np.ndarray]],
+    widths: list[float],
+) -> None:
+    """Per name its ``strips`` (plot points, one ``widths`` entry each, e.g. thick east and
+    thin north) in its colour at ``entity/curves/NAME``; strips of fewer than 2 points and
+    names without any are left out."""
+    for name, color, own in zip(names, colors, strips, strict=True):
+        keep = [(s, w) for s, w in zip(own, widths, strict=True) if len(s) > 1]
+        if keep:
+            rec.log(
+                f"{entity}/curves/{name}",
+                rr.LineStrips2D(
+                    [s for s, _ in keep],
+                    radii=[rr.Radius.ui_points(w) for _, w in keep],
+                    colors=[color],
+                    draw_order=1.0,
+                ),
+                static=True,
+            )
