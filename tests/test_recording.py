@@ -33,6 +33,7 @@ from pipeline.recording.campaign import (
 )
 from pipeline.recording.common import recording_content
 from pipeline.recording.day import (
+    decision_text,
     ellipse_rings,
     map_frame,
     p_hat_frame,
@@ -40,8 +41,10 @@ from pipeline.recording.day import (
 )
 from pipeline.recording.geomap import TEXT_PX, TILE_PX, fit_map, text_strokes
 from pipeline.recording.plot2d import nice_ticks
+from pipeline.recording.season import panel_frame, record_season, season_panels
 from pipeline.report import Reporter
 from pipeline.stages import record
+from pipeline.stages.decide import usable_flags
 from tests.conftest import config_toml
 
 LEADS_H = (30, 18, 6)
@@ -199,8 +202,9 @@ def test_day_recording_entities_match_inputs(recorded):
     text = column(day, "/summary", "TextDocument:text", True)[0][0]
     assert "SYNTHETIC WORLD" in text
     # one table row per update, in lead order, each with its decision and both margins
-    table = [line for line in text.splitlines() if line.startswith("| fc-")]
-    assert [line.split("|")[1].strip() for line in table] == [f"fc-{x:02d}" for x in LEADS_H]
+    table = [line for line in text.splitlines() if "fc-" in line and line.startswith("| ")]
+    names = [line.split("|")[1].strip().removeprefix("**▶ ").strip("*") for line in table]
+    assert names == [f"fc-{x:02d}" for x in LEADS_H]
     assert all("+30.0" in line and "+40.0" in line for line in table)
 
 
@@ -311,7 +315,7 @@ def test_no_data_update_in_the_day_recording(recorded, tmp_path):
     text = column(path, "/summary", "TextDocument:text", True)[0][0]
     row = next(line for line in text.splitlines() if line.startswith("| fc-30"))
     cells = [c.strip() for c in row.strip("|").split("|")]
-    assert cells[1:5] == ["**NO**", "-", "0.600", "**NO-DATA**"] and cells[-1] == "unknown"
+    assert cells[2:6] == ["**NO**", "-", "0.600", "**NO-DATA**"] and cells[-1] == "unknown"
     assert "fc-30 no-data: fc-30 run not disseminated before 03:00 UTC" in text
     assert "/p_hat/curves/fc-30" not in entities(path)
     assert "/map/predicted/fc-30" not in entities(path)
@@ -542,3 +546,110 @@ def test_map_text_is_text_px_high_on_screen():
     font.load_default_font("futural")
     font = np.concatenate([np.array(s) for s in font.strokes_for_text("H")])
     assert width_px / height_px == pytest.approx(np.ptp(font[:, 0]) / np.ptp(font[:, 1]), rel=0.01)
+
+
+def test_day_says_which_update_the_board_acts_on(recorded):
+    """The fixture's fc-06 run is issued after the decision was due (usable False): the board
+    acts on fc-18, the last usable update; its row is marked, the line above the table gives
+    its run and issue time from decisions.csv, fc-06 reads NO, and the actual trajectory is
+    the one flown at fc-18's f_opt (its lat is fc-18's prediction + 0.05 deg here)."""
+    cfg, paths = recorded
+    text = column(paths[0], "/summary", "TextDocument:text", True)[0][0]
+    decision = decision_text(str(first_day_data(cfg).decision[1]))
+    assert (
+        f"▶ **The board acts on fc-18: {decision}** (run 2007-01-14 12 UTC, issued "
+        "2007-01-14 18:00 UTC; the last update usable before the decision due 2007-01-15 "
+        "03:00 UTC)"
+    ) in text
+    table = {
+        cells[0]: cells
+        for line in text.splitlines()
+        if line.startswith("| ")
+        for cells in [[c.strip() for c in line.strip("|").split("|")]]
+    }
+    assert table["**▶ fc-18**"][1:3] == ["01-14 18:00", "yes"]
+    assert table["fc-06"][2] == "**NO**" and table["fc-30"][2] == "yes"
+    actual = np.array(column(paths[0], "/map/actual", "GeoLineStrings:line_strings", True)[0][0])
+    np.testing.assert_allclose(
+        actual[0],
+        [39.93 + 0.3 * ALT_M[0] / ALT_M[-1] + 0.01 + 0.05, 9.75 + 1.5 * ALT_M[0] / ALT_M[-1]],
+    )
+
+
+def test_day_without_a_usable_update_says_so(recorded, tmp_path):
+    cfg, _ = recorded
+    data = dataclasses.replace(first_day_data(cfg), acting=-1, usable=np.zeros(len(LEADS_H)))
+    text = column(
+        write_day_recording(data, tmp_path / "d.rrd"), "/summary", "TextDocument:text", True
+    )[0][0]
+    assert "No update was usable before the decision due 2007-01-15 03:00 UTC" in text
+    assert "▶" not in text
+
+
+def test_usable_flags_read_the_csv_as_written():
+    df = pd.DataFrame({"usable": [True, False, "True", "false", np.nan]})
+    np.testing.assert_array_equal(usable_flags(df), [True, False, True, False, False])
+    assert usable_flags(pd.DataFrame({"x": [1]})) is None
+
+
+def test_campaign_lane_of_the_update_the_board_acts_on(recorded, tmp_path):
+    """The last_usable lane holds, per day, the decision and outcome of the acting update
+    (fc-18 in the fixture, whose fc-06 is never usable); a day without one has no block."""
+    _, paths = recorded
+    assert states(paths[-1], "/decision/last_usable") == states(paths[-1], "/decision/fc-18")
+    assert states(paths[-1], "/outcome/last_usable") == states(paths[-1], "/outcome/fc-18")
+    data = dataclasses.replace(campaign_with_gaps(), acting=np.array([1, 0, -1]))
+    path = write_campaign_recording(data, tmp_path / "campaign.rrd")
+    assert [s for _, s in states(path, "/decision/last_usable")] == ["confirm", "no-data"]
+    summary = column(path, "/summary", "TextDocument:text", True)[0][0]
+    assert "| last_usable | - | 1 | 0 | 0 | 1 | 0 | 1 | 1 | 0 |" in summary
+
+
+def season_dataset() -> xr.Dataset:
+    """A two-source season summary whose std and position errors grow with altitude."""
+    alt = np.arange(1, 41) * 500.0
+    grow = alt / alt[-1]
+    two = ("source", "altitude")
+    fields = {
+        "n": (two, np.tile(np.where(alt > 15000, 6, 7), (2, 1))),
+        "n_cut": (two, np.tile(np.where(alt > 15000, 1, 0), (2, 1))),
+        "e_east_std": (two, np.stack([1.1 * grow, 6.3 * grow])),
+        "e_north_std": (two, np.stack([0.5 * grow, 2.0 * grow])),
+        "e_east_bias": (two, np.stack([0.2 * grow, -2.7 * grow])),
+        "e_north_bias": (two, np.stack([0.1 * grow, 1.3 * grow])),
+        "dx_east_std_m": (two, np.stack([2e3 * grow, 23.4e3 * grow])),
+        "dx_north_std_m": (two, np.stack([1e3 * grow, 9e3 * grow])),
+        "dx_east_bias_m": (two, np.stack([0.3e3 * grow, -11.2e3 * grow])),
+        "dx_north_bias_m": (two, np.stack([0.1e3 * grow, 4e3 * grow])),
+        "inside_share": (
+            ("source", "altitude", "level"),
+            np.broadcast_to([0.4, 0.8, 0.95], (2, alt.size, 3)).copy(),
+        ),
+    }
+    return xr.Dataset(
+        fields,
+        coords={"source": ["analysis", "fc-66"], "altitude": alt, "level": [0.5, 0.9, 0.9973]},
+        attrs={"soundings": 7},
+    )
+
+
+def test_season_recording_opens_on_every_curve(tmp_path):
+    """Each profile plot's x range holds its curves (round limits at or above the largest
+    value on the ticks: 6.3 m/s -> 7.5, 23.4 km -> 30, bias +-11.2 km -> +-15, 7 -> 7.5), the view
+    bounds hold the frame, and nothing sits on a timeline (no time panel, no '#12 000')."""
+    ds = season_dataset()
+    path = record_season(ds, tmp_path / "verify-season.rrd")
+    panels = {p.entity: p for p in season_panels(ds)}
+    assert panels["velocity_std"].x_lim == (0.0, 7.5)
+    assert panels["position_std"].x_lim == (0.0, 30.0)
+    assert panels["position_bias"].x_lim == (-15.0, 15.0)
+    assert panels["count"].x_lim == (0.0, 7.5)
+    for name, panel in panels.items():
+        frame = panel_frame(panel, 20.0)
+        strips = column(path, f"/{name}/curves/fc-66", "LineStrips2D:strips", True)[0]
+        x = np.concatenate([np.asarray(s)[:, 0] for s in strips])
+        assert 0.0 <= x.min() and x.max() <= frame.width + 1e-9, name
+        assert len(strips) == len(panel.widths)
+    assert not [c for c in RrdReader(path).stream().to_chunks() if not c.is_static]
+    bounds = blueprint_values(path, "VisualBounds2D:range")
+    assert len(bounds) == 6

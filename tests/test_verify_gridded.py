@@ -633,9 +633,9 @@ def test_season_summary_with_a_sounding_leaving_the_region(world, tmp_path, caps
 
     reader = RrdReader(out / "recordings" / "verify-season.rrd")
     for entity in (
-        "/velocity_error/east_std/fc-06",
-        "/coverage/99.73/fc-66",
-        "/count/cut/analysis",
+        "/velocity_std/curves/fc-06",
+        "/coverage/curves/fc-66",
+        "/count/curves/analysis",
     ):
         chunks = reader.stream().filter(content=entity).to_chunks()
         assert sum(c.num_rows for c in chunks) > 0, entity
