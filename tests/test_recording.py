@@ -12,6 +12,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -40,6 +41,7 @@ from pipeline.recording.day import (
     write_day_recording,
 )
 from pipeline.recording.geomap import TEXT_PX, TILE_PX, fit_map, text_strokes
+from pipeline.recording.hotair import eye_controls
 from pipeline.recording.plot2d import nice_ticks
 from pipeline.recording.season import panel_frame, record_season, season_panels
 from pipeline.report import Reporter
@@ -653,3 +655,24 @@ def test_season_recording_opens_on_every_curve(tmp_path):
     assert not [c for c in RrdReader(path).stream().to_chunks() if not c.is_static]
     bounds = blueprint_values(path, "VisualBounds2D:range")
     assert len(bounds) == 6
+
+
+def test_hotair_view_looks_at_every_trajectory():
+    """The 3-D eye looks at the centre of the nonlinear flights, the linear solutions (stored
+    relative to the target, so shifted back by it) and the target, in km: x 0..4, y 0..2,
+    z 12..14.5 (the linear one 500 m higher) -> (2, 1, 13.25), from 1.1 extents away."""
+    target = np.array([1000.0, 2000.0, 13000.0])
+    flown = np.array([[0.0, 0.0, 12000.0], [4000.0, 2000.0, 14000.0]])
+    pad = np.zeros((2, 3))
+    run = SimpleNamespace(
+        problem=SimpleNamespace(target_xyz_m=target),
+        flight=SimpleNamespace(states=np.hstack([flown, pad])),
+        solution=SimpleNamespace(states=np.hstack([flown - target + [0.0, 0.0, 500.0], pad])),
+    )
+    eye = eye_controls(SimpleNamespace(runs=[run]))
+    look = np.array(eye.look_target.as_arrow_array().to_pylist()[0])
+    np.testing.assert_allclose(look, [2.0, 1.0, 13.25])
+    position = np.array(eye.position.as_arrow_array().to_pylist()[0])
+    extent = np.linalg.norm([4.0, 2.0, 2.5])
+    np.testing.assert_allclose(np.linalg.norm(position - look), 1.1 * extent, rtol=1e-6)
+    assert position[2] > look[2]  # from above
