@@ -83,6 +83,6 @@ def test_recordings_show_a_no_data_update(tmp_path):
         " ".join(" ".join(map(str, rows)) for rows in recording_content(path).values())
         for path in (paths[0], paths[-1])
     )
-    assert "| fc-30 | yes | - | 0.600 | **NO-DATA** |" in day
+    assert "| fc-30 | 01-13 18:00 | yes | - | 0.600 | **NO-DATA** |" in day
     assert "forecast init x missing" in day
     assert "fc-30: no-data  P_opt=-" in campaign and "(forecast init x missing)" in campaign

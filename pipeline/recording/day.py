@@ -34,9 +34,9 @@ from pipeline.recording.common import (
 from pipeline.recording.geomap import (
     TEXT_PX,
     MapFrame,
-    degree_label,
     fit_map,
-    grid_lines,
+    grid_labels,
+    log_map_reference,
     text_strokes,
 )
 from pipeline.recording.plot2d import PlotFrame, log_axes, log_curves, log_legend, nice_ticks
@@ -47,8 +47,6 @@ EXTRA_ELLIPSE_ALTITUDES_M = (5000.0, 10000.0, 15000.0)
 ACTUAL_COLOR = (230, 40, 40)
 ZONE_COLOR = (40, 160, 60)
 BASE_COLOR = (235, 235, 235)
-MAP_GRID_COLOR = (75, 75, 75)
-MAP_TEXT_COLOR = (200, 200, 200)
 NO_DATA_COLOR = (110, 110, 110)
 NOTE_COLOR = (170, 170, 170)
 TABLE_SHARE = 0.41
@@ -282,21 +280,9 @@ def map_frame(data: DayData, rings) -> MapFrame:
 
 def map_text(frame: MapFrame, data: DayData) -> list[np.ndarray]:
     """The base's name beside it and the grid's labels, as strokes inside the frame."""
-    _, lats, lons = grid_lines(frame)
-    (la0, la1), (lo0, lo1) = frame.lat_lim, frame.lon_lim
+    lo1 = frame.lon_lim[1]
     gap = 6 * frame.deg_per_px()  # 6 px
-    labels = [
-        text_strokes(degree_label(lat, "N", "S"), lat + gap, lo0 + gap, frame) for lat in lats
-    ] + [text_strokes(degree_label(lon, "E", "W"), la0 + gap, lon + gap, frame) for lon in lons]
-    inside = [
-        stroke
-        for label in labels
-        if label
-        and min(s[:, 0].min() for s in label) >= la0
-        and max(s[:, 0].max() for s in label) <= la1
-        and max(s[:, 1].max() for s in label) <= lo1
-        for stroke in label
-    ]
+    inside = grid_labels(frame)
     # the name goes below the base when the flight heads north, above it otherwise
     track_lat = data.lat_pred_deg[np.isfinite(data.lat_pred_deg)]
     north = track_lat.size == 0 or track_lat.mean() >= data.site_lat_deg
@@ -310,19 +296,7 @@ def map_text(frame: MapFrame, data: DayData) -> list[np.ndarray]:
 
 def _log_map(rec: rr.RecordingStream, data: DayData, colors: np.ndarray, rings) -> None:
     frame = map_frame(data, rings)
-    grid, _, _ = grid_lines(frame)
-    rec.log(
-        "map/grid",
-        rr.GeoLineStrings(lat_lon=grid, radii=rr.Radius.ui_points(0.6), colors=[MAP_GRID_COLOR]),
-        static=True,
-    )
-    rec.log(
-        "map/labels",
-        rr.GeoLineStrings(
-            lat_lon=map_text(frame, data), radii=rr.Radius.ui_points(0.7), colors=[MAP_TEXT_COLOR]
-        ),
-        static=True,
-    )
+    log_map_reference(rec, "map", frame, map_text(frame, data))
     rec.log(
         "map/base",
         rr.GeoPoints(

@@ -14,8 +14,11 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+import rerun as rr
 
 TILE_PX = 256
+MAP_GRID_COLOR = (75, 75, 75)
+MAP_TEXT_COLOR = (200, 200, 200)
 PAD_FRACTION = 0.06
 """Room around the data on each side, as a fraction of the extent."""
 TEXT_PX = 13.0
@@ -104,6 +107,27 @@ def degree_label(value: float, positive: str, negative: str) -> str:
     return f"{abs(value):g}{positive if value >= 0 else negative}"
 
 
+def grid_labels(frame: MapFrame) -> list[np.ndarray]:
+    """The grid's labels as strokes: each parallel's at the frame's west edge, each
+    meridian's at its south edge, 6 px inside; labels that would leave the frame are left
+    out."""
+    _, lats, lons = grid_lines(frame)
+    (la0, la1), (lo0, lo1) = frame.lat_lim, frame.lon_lim
+    gap = 6 * frame.deg_per_px()
+    labels = [
+        text_strokes(degree_label(lat, "N", "S"), lat + gap, lo0 + gap, frame) for lat in lats
+    ] + [text_strokes(degree_label(lon, "E", "W"), la0 + gap, lon + gap, frame) for lon in lons]
+    return [
+        stroke
+        for label in labels
+        if label
+        and min(s[:, 0].min() for s in label) >= la0
+        and max(s[:, 0].max() for s in label) <= la1
+        and max(s[:, 1].max() for s in label) <= lo1
+        for stroke in label
+    ]
+
+
 @lru_cache(maxsize=1)
 def _font():
     from HersheyFonts import HersheyFonts
@@ -140,3 +164,21 @@ def text_strokes(
         )
         for s in strokes
     ]
+
+
+def log_map_reference(
+    rec: rr.RecordingStream, root: str, frame: MapFrame, text: list[np.ndarray]
+) -> None:
+    """The map's reference for when no tiles load: the grid of ``frame`` at ``root/grid``
+    and ``text`` (strokes, e.g. :func:`grid_labels`) at ``root/labels``."""
+    grid, _, _ = grid_lines(frame)
+    rec.log(
+        f"{root}/grid",
+        rr.GeoLineStrings(lat_lon=grid, radii=rr.Radius.ui_points(0.6), colors=[MAP_GRID_COLOR]),
+        static=True,
+    )
+    rec.log(
+        f"{root}/labels",
+        rr.GeoLineStrings(lat_lon=text, radii=rr.Radius.ui_points(0.7), colors=[MAP_TEXT_COLOR]),
+        static=True,
+    )

@@ -1,5 +1,6 @@
 """Rerun recording of `verify-sounding`: the real and the predicted track, the Eq. (12)
-ellipses, and the error along the ascent (map view, 3-D view, time series)."""
+ellipses, and the error along the ascent (map view opened on the tracks over a labelled
+lat/lon grid, 3-D view, time series over the whole ascent)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from pipeline.recording.common import enu_km, new_recording, save_recording, send_series
+from pipeline.recording.geomap import MapFrame, fit_map, grid_labels, log_map_reference
 from pipeline.stats.dispersion import ellipse_polygon
 
 OBSERVED_RGB = (220, 60, 40)
@@ -19,17 +21,39 @@ ELLIPSE_EVERY_M = 1000.0
 """Altitude spacing of the ellipses drawn. [m]"""
 
 
-def _blueprint() -> rrb.Blueprint:
+MAP_VIEW_PX = (780.0, 720.0)
+"""Room for the map in the default layout at 1600x1000 px (left column under the note). [px]"""
+
+
+def _blueprint(frame: MapFrame, t_end_s: float) -> rrb.Blueprint:
+    """Note over the map (opened on the tracks) on the left; 3-D over the error along the
+    whole ascent on the right; side panels collapsed."""
+    whole = rrb.TimeAxis(
+        view_range=rr.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+            end=rrb.TimeRangeBoundary.absolute(seconds=float(t_end_s)),
+        )
+    )
     return rrb.Blueprint(
-        rrb.Vertical(
-            rrb.Horizontal(
-                rrb.MapView(origin="/map", name="tracks"),
-                rrb.Spatial3DView(origin="/world", name="3-D (km)"),
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.TextDocumentView(origin="/info", name="sounding"),
+                rrb.MapView(origin="/map", name="tracks", zoom=frame.zoom),
+                row_shares=[0.14, 0.86],
             ),
-            rrb.TimeSeriesView(origin="/metrics", name="error along the ascent"),
-            row_shares=[3, 2],
+            rrb.Vertical(
+                rrb.Spatial3DView(origin="/world", name="3-D east/north/up (km)"),
+                rrb.TimeSeriesView(
+                    origin="/metrics",
+                    name="along the ascent [km] against flight time",
+                    axis_x=whole,
+                    plot_legend=rrb.PlotLegend(corner="LeftTop"),
+                ),
+            ),
         ),
-        collapse_panels=True,
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed", play_state="following"),
     )
 
 
@@ -41,18 +65,42 @@ def record_verification(result, path: str | Path) -> Path:
     lat0, lon0 = float(tr.lat[0]), float(tr.lon[0])
     ok = np.isfinite(result.lat_pred)
     table = result.table
+    rings = []
+    if result.ellipses is not None:
+        z = table["altitude_m"].to_numpy()
+        pick = (
+            np.isclose(np.mod(z, ELLIPSE_EVERY_M), 0.0)
+            & np.isfinite(result.ellipses.semi_east_m)
+            & np.isfinite(result.ellipses.centre_lat_deg)
+        )
+        lat_e, lon_e = ellipse_polygon(result.ellipses)
+        rings = [
+            (np.c_[a, b], h) for a, b, h in zip(lat_e[pick], lon_e[pick], z[pick], strict=True)
+        ]
+    frame = fit_map(
+        np.concatenate([tr.lat, result.lat_pred[ok], *[r[:, 0] for r, _ in rings]]),
+        np.concatenate([tr.lon, result.lon_pred[ok], *[r[:, 1] for r, _ in rings]]),
+        MAP_VIEW_PX,
+    )
+    error_km = table["error_m"].to_numpy() / 1e3
+    top_error = (
+        f"{error_km[np.isfinite(error_km)][-1]:.1f} km" if np.isfinite(error_km).any() else "-"
+    )
 
     def log(rec: rr.RecordingStream) -> None:
         rec.log(
-            "info/sounding",
+            "info",
             rr.TextDocument(
-                f"Sounding {s.path.name} ({s.format}, station {s.station}), launch "
-                f"{np.datetime_as_string(tr.time[0], 'm')} UTC.\nPrediction: {result.label}, "
-                f"along the sounding's own altitude-time profile.\nObserved track red, predicted "
-                f"blue, 99.73 % ellipses (Eq. 12) yellow."
+                f"**Sounding {s.path.name}** ({s.format}, station {s.station}), launch "
+                f"{np.datetime_as_string(tr.time[0], 'm')} UTC. Prediction: {result.label}, "
+                "along the sounding's own altitude-time profile; position error at the last "
+                f"verified altitude {top_error}.\n\nObserved track red, predicted blue, "
+                f"99.73 % ellipses (Eq. 12) yellow every {ELLIPSE_EVERY_M / 1e3:g} km.",
+                media_type="text/markdown",
             ),
             static=True,
         )
+        log_map_reference(rec, "map", frame, grid_labels(frame))
         rec.log(
             "map/observed",
             rr.GeoLineStrings(
@@ -91,36 +139,20 @@ def record_verification(result, path: str | Path) -> Path:
             ),
             static=True,
         )
-        if result.ellipses is not None:
-            z = table["altitude_m"].to_numpy()
-            pick = (
-                np.isclose(np.mod(z, ELLIPSE_EVERY_M), 0.0)
-                & np.isfinite(result.ellipses.semi_east_m)
-                & np.isfinite(result.ellipses.centre_lat_deg)
+        if rings:
+            rec.log(
+                "map/ellipses",
+                rr.GeoLineStrings(lat_lon=[r for r, _ in rings], colors=[ELLIPSE_RGB]),
+                static=True,
             )
-            lat_e, lon_e = ellipse_polygon(result.ellipses)
-            if pick.any():
-                rec.log(
-                    "map/ellipses",
-                    rr.GeoLineStrings(
-                        lat_lon=[
-                            np.c_[a, b] for a, b in zip(lat_e[pick], lon_e[pick], strict=True)
-                        ],
-                        colors=[ELLIPSE_RGB],
-                    ),
-                    static=True,
-                )
-                rec.log(
-                    "world/ellipses",
-                    rr.LineStrips3D(
-                        [
-                            enu_km(a, b, np.full(a.shape, h), lat0, lon0)
-                            for a, b, h in zip(lat_e[pick], lon_e[pick], z[pick], strict=True)
-                        ],
-                        colors=[ELLIPSE_RGB],
-                    ),
-                    static=True,
-                )
+            rec.log(
+                "world/ellipses",
+                rr.LineStrips3D(
+                    [enu_km(r[:, 0], r[:, 1], np.full(len(r), h), lat0, lon0) for r, h in rings],
+                    colors=[ELLIPSE_RGB],
+                ),
+                static=True,
+            )
         time = rr.TimeColumn("flight_time", duration=table["t_s"].to_numpy())
         for entity, name, color, column in (
             ("metrics/error_km", "position error [km]", PREDICTED_RGB, "error_m"),
@@ -137,4 +169,7 @@ def record_verification(result, path: str | Path) -> Path:
             columns=rr.Points3D.columns(positions=balloon),
         )
 
-    return save_recording(new_recording(f"verify-{s.stem}"), path, blueprint=_blueprint(), log=log)
+    t_end_s = float(np.nanmax(table["t_s"].to_numpy()))
+    return save_recording(
+        new_recording(f"verify-{s.stem}"), path, blueprint=_blueprint(frame, t_end_s), log=log
+    )
