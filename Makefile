@@ -45,8 +45,8 @@ view-web: $(STAMP) ## serve the recordings to a browser (PORT=9090 GRPC_PORT=987
 	$(BIN)/balloon-pipeline view --web --out $(OUT) $(if $(PORT),--port $(PORT),) \
 		$(if $(GRPC_PORT),--grpc-port $(GRPC_PORT),) $(if $(HOST),--host $(HOST),)
 
-nightly: $(STAMP) ## the nightly job for DAY=YYYY-MM-DD (default: latest day the forecasts cover)
-	$(BIN)/balloon-pipeline nightly --config $(CONFIG) $(if $(DAY),--day $(DAY),)
+nightly: $(STAMP) ## the nightly job for DAY=YYYY-MM-DD (default: latest covered day); FETCH=1 fetches first
+	$(BIN)/balloon-pipeline nightly --config $(CONFIG) $(if $(DAY),--day $(DAY),) $(if $(FETCH),--fetch,)
 
 clean: ## remove outputs, generated data and caches (keeps .venv)
 	rm -rf $(OUT) data .pytest_cache .ruff_cache

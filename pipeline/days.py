@@ -20,6 +20,13 @@ def launch_time(date: dt.date, schedule: Schedule) -> np.datetime64:
     return np.datetime64(date.isoformat(), "ns") + np.timedelta64(schedule.launch_hour_utc, "h")
 
 
+def next_launch_day(schedule: Schedule, now: dt.datetime) -> dt.date:
+    """The date of the first launch (at ``launch_hour_utc``) after ``now`` (aware, any zone):
+    tomorrow's for a nightly job run after today's launch hour."""
+    utc = now.astimezone(dt.UTC)
+    return utc.date() + dt.timedelta(days=int(utc.hour >= schedule.launch_hour_utc))
+
+
 def history_days(cfg: Config) -> np.ndarray:
     """Launch datetimes of the statistics database: history dates in the season months."""
     sc = cfg.schedule

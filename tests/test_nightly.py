@@ -461,3 +461,26 @@ def test_a_future_day_is_pending_then_filled_and_the_decision_kept(tmp_path):
     # a day decided for the first time under that config is all "stop": the freeze is real
     nightly.run(strict, Reporter(-1), day=dt.date(2005, 2, 4))
     assert {r["decision"] for r in _day_rows(cfg.out_dir, dt.date(2005, 2, 4))} == {"stop"}
+
+
+def test_next_launch_day_of_a_nightly_run():
+    """`nightly --fetch` without --day decides the next launch: tomorrow's once today's
+    launch hour has passed (in UTC, whatever the clock's zone)."""
+    from pipeline.config import Schedule
+    from pipeline.days import next_launch_day
+
+    sc = Schedule(
+        history_start=dt.date(2021, 12, 1),
+        history_end=dt.date(2022, 2, 28),
+        campaign_start=dt.date(2025, 12, 1),
+        campaign_end=dt.date(2026, 2, 28),
+        launch_hour_utc=6,
+    )
+    utc = dt.UTC
+    assert next_launch_day(sc, dt.datetime(2026, 1, 9, 20, 0, tzinfo=utc)) == dt.date(2026, 1, 10)
+    assert next_launch_day(sc, dt.datetime(2026, 1, 9, 5, 59, tzinfo=utc)) == dt.date(2026, 1, 9)
+    assert next_launch_day(sc, dt.datetime(2026, 1, 9, 6, 0, tzinfo=utc)) == dt.date(2026, 1, 10)
+    cet = dt.timezone(dt.timedelta(hours=1))  # 06:30 CET is 05:30 UTC: today's launch is ahead
+    assert next_launch_day(sc, dt.datetime(2026, 1, 9, 6, 30, tzinfo=cet)) == dt.date(2026, 1, 9)
+    # the last day of the year rolls into the next
+    assert next_launch_day(sc, dt.datetime(2025, 12, 31, 22, 0, tzinfo=utc)) == dt.date(2026, 1, 1)

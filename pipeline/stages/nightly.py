@@ -21,7 +21,7 @@ import numpy as np
 
 from pipeline.atmosphere.wind_field import to_seconds
 from pipeline.coverage import forecast_availability
-from pipeline.days import campaign_days, slowest_flight_s
+from pipeline.days import campaign_days, next_launch_day, slowest_flight_s
 from pipeline.errors import DataError
 from pipeline.io import atomic
 from pipeline.io.manifest import update_manifest
@@ -106,12 +106,16 @@ def _number(value: float, width: int, digits: int) -> str:
 
 def run(cfg, rep, day: dt.date | None = None, fetch: bool = False) -> list[Path]:
     """The nightly job for ``day`` (default: the latest day the forecasts cover); with
-    ``fetch``, first the runs and analyses the config and ``day`` need that exist now."""
+    ``fetch``, first the runs and analyses the config and ``day`` (default: the next
+    launch) need that exist now."""
     t0 = time.monotonic()
     out = cfg.out_dir
     if fetch:  # the fetch side (pipeline.fetch, DESIGN 4.5)
         from pipeline.fetch.command import fetch_usable
 
+        if day is None:
+            day = next_launch_day(cfg.schedule, dt.datetime.now(dt.UTC))
+            rep.info(f"nightly --fetch: day {day} (the next launch)")
         fetch_usable(cfg, rep, day)
     with output_lock(out, rep, "nightly"):
         remove_temporaries(out, rep)
