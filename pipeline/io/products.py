@@ -232,9 +232,11 @@ def outcome_text(values) -> pd.Series:
 
 
 def outcome_value(values) -> np.ndarray:
-    """actual_success as 1.0 (success), 0.0 (failure) or NaN (unknown, pending, empty)."""
-    text = outcome_text(values)
-    return np.select([text == SUCCESS, text == FAILURE], [1.0, 0.0], np.nan)
+    """actual_success as 1.0 (success), 0.0 (failure) or NaN (unknown, pending, empty), in
+    the shape of ``values`` (a column, or a (day, lead) grid)."""
+    shape = np.shape(values)
+    text = outcome_text(np.ravel(np.asarray(values, dtype=object))).to_numpy(dtype=str)
+    return np.select([text == SUCCESS, text == FAILURE], [1.0, 0.0], np.nan).reshape(shape)
 
 
 def read_decisions_csv(path: Path, required=()) -> pd.DataFrame:

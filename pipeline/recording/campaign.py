@@ -21,6 +21,7 @@ import pandas as pd
 import rerun as rr
 import rerun.blueprint as rrb
 
+from pipeline.io.products import outcome_value
 from pipeline.recording.common import new_recording, save_recording, send_series
 from pipeline.recording.day import NO_DATA_COLOR, lead_colors
 
@@ -76,12 +77,6 @@ class CampaignData:
         acting = np.full(self.days.size, -1) if self.acting is None else np.asarray(self.acting)
         picked = values[np.arange(self.days.size), np.maximum(acting, 0)]
         return np.where(acting >= 0, picked, "")
-
-
-def outcome_values(actual_success) -> np.ndarray:
-    """success 1.0, failure 0.0, anything else (unknown, pending, missing) NaN."""
-    a = np.asarray(actual_success).astype(str)
-    return np.select([a == "success", a == "failure"], [1.0, 0.0], np.nan)
 
 
 def running_brier_score(p, outcome) -> np.ndarray:
@@ -243,7 +238,7 @@ def campaign_blueprint(data: CampaignData) -> rrb.Blueprint:
     tag = " - SYNTHETIC" if data.synthetic else ""
     axis = _time_axis(data.days)
     brier_max = np.nanmax(
-        running_brier_score(data.p_opt, outcome_values(data.actual_success)), initial=0.0
+        running_brier_score(data.p_opt, outcome_value(data.actual_success)), initial=0.0
     )
     brier_top = float(max(0.1, np.ceil(np.nan_to_num(brier_max) * 10) / 10))
     return rrb.Blueprint(
@@ -296,7 +291,7 @@ def write_campaign_recording(data: CampaignData, path: str | Path) -> Path:
     """Write the campaign recording (``day`` timeline) atomically; same data, same content."""
     colors = lead_colors(len(data.leads_h))
     days = np.asarray(data.days, dtype="datetime64[ns]")
-    brier = running_brier_score(data.p_opt, outcome_values(data.actual_success))
+    brier = running_brier_score(data.p_opt, outcome_value(data.actual_success))
     decisions = rr.StateConfiguration(
         values=DECISIONS, labels=DECISION_LABELS, colors=DECISION_COLORS
     )
