@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import datetime as dt
 import hashlib
+import json
 import os
 import tomllib
 import types
@@ -649,6 +650,25 @@ def validate(cfg: Config) -> Config:
             s.lat,
         )
     return cfg
+
+
+def section_values(cfg: Config, sections, excluded=()) -> dict:
+    """``{section: {field: value}}`` for ``sections`` of ``cfg``, without the fields named
+    ``"section.field"`` in ``excluded``: what a cache key or a fingerprint hashes, derived from
+    the dataclasses so that a new field is in it unless excluded on purpose."""
+    return {
+        name: {
+            f.name: getattr(getattr(cfg, name), f.name)
+            for f in dataclasses.fields(getattr(cfg, name))
+            if f"{name}.{f.name}" not in excluded
+        }
+        for name in sections
+    }
+
+
+def sha256_of(parts) -> str:
+    """Hash of ``parts`` as sorted JSON (dates and paths as text)."""
+    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()
 
 
 def load_config(path: str | Path) -> Config:

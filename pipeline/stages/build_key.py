@@ -9,9 +9,7 @@ section is neither in the key nor excluded.
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-import json
+from pipeline.config import section_values, sha256_of
 
 KEY_SECTIONS = ("site", "schedule", "balloon", "stats", "data", "synthetic")
 EXCLUDED_SECTIONS = {
@@ -35,6 +33,7 @@ EXCLUDED_FIELDS = {
     "stats.delta": "accuracy of the indices",
     "stats.min_count": "when an index is defined",
     "stats.centre": "centre of P_good and the ellipses",
+    "data.soundings": "where radiosondes are kept (verify-sounding, fetch)",
 }
 """Fields of KEY_SECTIONS left out of the key, and why."""
 
@@ -42,24 +41,14 @@ EXCLUDED_FIELDS = {
 def build_key_parts(cfg, scheme) -> dict:
     """The key's content: each key section's fields (paths of [data] resolved; [synthetic]
     only for a synthetic world), minus EXCLUDED_FIELDS, and the integration ``scheme``."""
-    parts = {"scheme": scheme}
-    for name in KEY_SECTIONS:
-        section = getattr(cfg, name)
-        values = {
-            f.name: getattr(section, f.name)
-            for f in dataclasses.fields(section)
-            if f"{name}.{f.name}" not in EXCLUDED_FIELDS
-        }
-        if name == "data":
-            values["analysis"] = str(cfg.resolve(cfg.data.analysis))
-            values["forecast"] = str(cfg.resolve(cfg.data.forecast))
-        if name == "synthetic" and not cfg.data.synthetic:
-            values = None
-        parts[name] = values
+    parts = {"scheme": scheme} | section_values(cfg, KEY_SECTIONS, EXCLUDED_FIELDS)
+    parts["data"]["analysis"] = str(cfg.resolve(cfg.data.analysis))
+    parts["data"]["forecast"] = str(cfg.resolve(cfg.data.forecast))
+    if not cfg.data.synthetic:
+        parts["synthetic"] = None
     return parts
 
 
 def build_sha256(cfg, scheme) -> str:
     """Hash of :func:`build_key_parts` (sorted JSON)."""
-    text = json.dumps(build_key_parts(cfg, scheme), sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
+    return sha256_of(build_key_parts(cfg, scheme))

@@ -11,9 +11,7 @@ run unless ``[data] synthetic = true``.
 
 from __future__ import annotations
 
-import dataclasses
 import fnmatch
-import hashlib
 import json
 import os
 import time
@@ -28,6 +26,7 @@ from pipeline.atmosphere.synthetic import (
     format_statistics,
     world_statistics,
 )
+from pipeline.config import section_values, sha256_of
 from pipeline.days import all_days
 from pipeline.errors import InputError
 from pipeline.io.atomic import write_json_atomic
@@ -87,24 +86,17 @@ def world_parameters(cfg) -> WorldParameters:
     )
 
 
-NOT_IN_WORLD = {"schedule": ("decision_lead_h",), "data": ("soundings",)}
-"""Keys of the fingerprinted sections that do not change the world's files (when the
-decision is due; where radiosondes are kept)."""
+WORLD_SECTIONS = ("site", "schedule", "synthetic", "data")
+NOT_IN_WORLD = ("schedule.decision_lead_h", "data.soundings")
+"""Fields of WORLD_SECTIONS that do not change the world's files (when the decision is
+due; where radiosondes are kept)."""
 
 
 def world_fingerprint(cfg) -> str:
     """Hash of everything that decides the world's content (not the balloon or the output)."""
-    parts = {
-        "version": GENERATOR_VERSION,
-        "site": dataclasses.asdict(cfg.site),
-        "schedule": dataclasses.asdict(cfg.schedule),
-        "synthetic": dataclasses.asdict(cfg.synthetic),
-        "data": dataclasses.asdict(cfg.data),
-    }
-    for section, names in NOT_IN_WORLD.items():
-        for name in names:
-            del parts[section][name]
-    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()
+    return sha256_of(
+        {"version": GENERATOR_VERSION} | section_values(cfg, WORLD_SECTIONS, NOT_IN_WORLD)
+    )
 
 
 def _plan(cfg, world: World) -> tuple[list, list, Path]:
