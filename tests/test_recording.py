@@ -318,6 +318,7 @@ def test_no_data_update_in_the_day_recording(recorded, tmp_path):
     row = next(line for line in text.splitlines() if line.startswith("| fc-30"))
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[2:6] == ["**NO**", "-", "0.600", "**NO-DATA**"] and cells[-1] == "unknown"
+    assert data.f_opt[0] > 0 and cells[6:8] == ["-", "-"]  # a fallback f_opt is no proposal
     assert "fc-30 no-data: fc-30 run not disseminated before 03:00 UTC" in text
     assert "/p_hat/curves/fc-30" not in entities(path)
     assert "/map/predicted/fc-30" not in entities(path)

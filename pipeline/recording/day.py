@@ -26,6 +26,7 @@ import pandas as pd
 import rerun as rr
 import rerun.blueprint as rrb
 
+from pipeline.outputs import NO_DATA
 from pipeline.recording.common import (
     enu_km,
     new_recording,
@@ -223,12 +224,15 @@ def summary_markdown(data: DayData) -> str:
     day = str(data.day.astype("datetime64[m]")).replace("T", " ")
     label = "**SYNTHETIC WORLD** (not real data)" if data.synthetic else "real data"
     issued = _times(data, data.issued_at)
+    # a no-data update has no optimum: its f_opt is a fallback, its gas mass not a proposal
+    optimum = np.where(np.asarray(data.decision) == NO_DATA, np.nan, 1.0)
+    f_opt, m_gas = data.f_opt * optimum, data.m_gas_opt_kg * optimum
     rows = [
         f"| {f'**{ACTING_MARK} {name}**' if i == data.acting else name} | "
         f"{utc_text(issued[i])} | {usable_text(data.usable[i])} | "
         f"{_format(data.p_opt[i], '.3f')} | {_format(data.threshold[i], '.3f')} | "
-        f"{decision_text(str(data.decision[i]))} | {_format(100 * data.f_opt[i], '.2f')} | "
-        f"{_format(data.m_gas_opt_kg[i], '.1f')} | "
+        f"{decision_text(str(data.decision[i]))} | {_format(100 * f_opt[i], '.2f')} | "
+        f"{_format(m_gas[i], '.1f')} | "
         f"{_format(data.dm_lower_kg[i], '+.1f')} | {_format(data.dm_upper_kg[i], '+.1f')} | "
         f"{data.actual_success[i]} |"
         for i, name in enumerate(data.lead_names)

@@ -28,7 +28,7 @@ from pipeline.io.manifest import update_manifest
 from pipeline.io.products import outputs_synthetic
 from pipeline.io.readers import open_forecast
 from pipeline.lock import output_lock
-from pipeline.outputs import CAMPAIGN_RECORDING, DECISIONS_NAME, RECORDINGS_DIR
+from pipeline.outputs import CAMPAIGN_RECORDING, DECISIONS_NAME, NO_DATA, RECORDINGS_DIR
 from pipeline.stages.record import day_recording_path, read_decisions
 from pipeline.stages.run_all import run_steps, standard_steps
 
@@ -84,9 +84,11 @@ def summary_text(cfg, day: dt.date) -> str:
     notes = []
     for r in rows.itertuples():
         usable = "" if str(r.usable).lower() == "true" else " (late)"
+        optimum = np.nan if r.decision == NO_DATA else 1.0  # no-data: a fallback, no optimum
         lines.append(
-            f"  fc-{int(r.lead_h):02d}  {r.decision:<9}{r.f_opt:>8.4f}{_number(r.p_opt, 7, 3)}"
-            f"{r.threshold:>8.3f}{r.m_gas_opt_kg:>14.1f}{_number(r.dm_upper_kg, 10, 1)}"
+            f"  fc-{int(r.lead_h):02d}  {r.decision:<9}{_number(r.f_opt * optimum, 8, 4)}"
+            f"{_number(r.p_opt, 7, 3)}{r.threshold:>8.3f}"
+            f"{_number(r.m_gas_opt_kg * optimum, 14, 1)}{_number(r.dm_upper_kg, 10, 1)}"
             f"{_number(r.dm_lower_kg, 10, 1)}  {r.issued_at + usable:<28}{r.actual_success}"
         )
         if isinstance(r.reason, str) and r.reason:
