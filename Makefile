@@ -29,9 +29,10 @@ run: $(STAMP) ## every stage on the embedded default (writes the synthetic world
 test: $(STAMP) ## the test suite (unit and end-to-end)
 	$(BIN)/python -m pytest
 
-lint: $(STAMP) ## ruff check and format check
+lint: $(STAMP) ## ruff (check, format), import-linter contracts (layers, stages import no stage)
 	$(BIN)/ruff check pipeline tests benchmarks
 	$(BIN)/ruff format --check pipeline tests benchmarks
+	$(BIN)/lint-imports
 
 bench: $(STAMP) ## benchmarks with ratios against baselines measured in the same run
 	$(BIN)/python -m benchmarks

@@ -17,8 +17,11 @@ import numpy as np
 from pipeline.config import load_config
 from pipeline.coverage import input_paths
 from pipeline.days import altitude_grid, history_days
+from pipeline.optimization.blocks import BLOCK_DAYS, optimize_block
+from pipeline.optimization.plan import make_plan
+from pipeline.outputs import lead_source
 from pipeline.report import Reporter
-from pipeline.stages import optimize
+from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.probability import free_lift_grid, p_hat, p_hat_monte_carlo
 
 ZONE = np.array([[39.6, 40.4, 10.6, 11.6]])
@@ -51,19 +54,26 @@ def _per_day_in_blocks() -> None:
     leads = np.array(sorted(cfg.schedule.forecast_leads_h, reverse=True), dtype=np.int64)
     alt = altitude_grid(cfg.stats, cfg.site.altitude_m)
     std = (2.0 + 4.0 * alt / 25_000.0)[None, :] * (1 + leads / 66.0)[:, None]
-    plan = optimize.make_plan(cfg, alt, leads, (0.1 * std, std, -0.1 * std, std))
+    plan = make_plan(
+        cfg,
+        alt,
+        leads,
+        VelocityErrorStats(
+            tuple(lead_source(x) for x in leads), alt, 0.1 * std, std, -0.1 * std, std
+        ),
+    )
     paths = {
         "analysis_paths": input_paths(cfg)[0],
         "forecast_paths": input_paths(cfg)[1],
     }
-    days = history_days(cfg)[: optimize.BLOCK_DAYS]
-    optimize.optimize_block(days[:1], plan=plan, **paths)  # warm-up: open the files
+    days = history_days(cfg)[:BLOCK_DAYS]
+    optimize_block(days[:1], plan=plan, **paths)  # warm-up: open the files
     t0 = time.perf_counter()
-    block = optimize.optimize_block(days, plan=plan, **paths)
+    block = optimize_block(days, plan=plan, **paths)
     t_block = (time.perf_counter() - t0) / days.size
     t0 = time.perf_counter()
     for i in range(SINGLE_DAYS):
-        optimize.optimize_block(days[i : i + 1], plan=plan, **paths)
+        optimize_block(days[i : i + 1], plan=plan, **paths)
     t_single = (time.perf_counter() - t0) / SINGLE_DAYS
     assert block.days.size == days.size, block.skipped
     print(

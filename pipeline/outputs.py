@@ -3,6 +3,11 @@
 Stages import these names instead of spelling the files; other tools rely on them.
 """
 
+from __future__ import annotations
+
+import datetime as dt
+from pathlib import Path
+
 TRAJECTORIES_NAME = "trajectories.nc"
 ERROR_STATS_NAME = "error_stats.nc"
 INDICES_NAME = "indices.csv"
@@ -75,3 +80,18 @@ HISTORY_COLUMNS = (
     "actual_success",
     "reason",
 )
+
+
+def lead_source(lead_h) -> str:
+    """The source name of a forecast lead, "fc-LL" (lead 6 h -> "fc-06"). [h]"""
+    return f"fc-{int(lead_h):02d}"
+
+
+def day_recording_path(out_dir: Path, day: dt.date) -> Path:
+    """OUT/recordings/YYYY-MM-DD.rrd, the recording of launch day ``day``."""
+    return out_dir / RECORDINGS_DIR / f"{day.isoformat()}.rrd"
+
+
+def synthetic_label(synthetic: bool) -> str:
+    """ " (SYNTHETIC world)" when the data are synthetic, else ""."""
+    return " (SYNTHETIC world)" if synthetic else ""

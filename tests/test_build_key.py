@@ -9,13 +9,13 @@ import datetime as dt
 
 import pytest
 
-from pipeline.config import Config, load_config
-from pipeline.stages.build_key import (
+from pipeline.build_key import (
     EXCLUDED_FIELDS,
     EXCLUDED_SECTIONS,
     KEY_SECTIONS,
     build_sha256,
 )
+from pipeline.config import Config, load_config
 from tests.conftest import write_config
 
 SCHEME = ["midpoint", 1]

@@ -13,7 +13,7 @@ import xarray as xr
 
 from pipeline.config import load_config
 from pipeline.constants import R_EARTH_M
-from pipeline.io.products import read_error_stats
+from pipeline.io.products import read_decisions, read_error_stats
 from pipeline.recording.day import ellipse_rings
 from pipeline.report import Reporter
 from pipeline.stages import fit_stats, record
@@ -70,7 +70,7 @@ def test_day_recording_ellipses_use_the_configured_centre(tmp_path, centre):
         st = st.load()
     st["mean_east"][:] = 1.5  # m/s
     st.to_netcdf(out / "error_stats.nc")
-    decisions = record.read_decisions(out / "decisions.csv")
+    decisions = read_decisions(out / "decisions.csv")
     stats = read_error_stats(out / "error_stats.nc", record.lead_sources(decisions))
     with xr.open_dataset(out / "optimize.nc") as opt:
         data = record.day_data(cfg, DAYS[0], decisions, opt, stats)

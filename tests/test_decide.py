@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.stages.decide import launch_decision, outcome_counts, post_flight_table
+from pipeline.decision import launch_decision, outcome_counts, post_flight_table
 from pipeline.stats.scores import brier_score, reliability_table
 from tests.conftest import ROOT, run_cli
 

@@ -27,7 +27,6 @@ from pipeline.lock import LOCK_NAME, LockBusyError, output_lock
 from pipeline.recording.common import recording_content
 from pipeline.report import Reporter
 from pipeline.stages.nightly import covered_days, remove_temporaries
-from pipeline.stages.run_all import PAUSE_ENV
 from tests.conftest import config_toml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -274,13 +273,9 @@ def test_nightly_twice_is_identical(reference, tmp_path):
 
 def start_paused(out: Path, step: str) -> subprocess.Popen:
     """A nightly that sleeps as ``step`` starts, once it has said so on stderr."""
+    cmd = [sys.executable, "-m", "tests.paused_cli", step, *nightly_cmd(out)[3:]]
     proc = subprocess.Popen(
-        nightly_cmd(out),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        cwd=ROOT,
-        env={**os.environ, PAUSE_ENV: step},
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT
     )
     for line in proc.stderr:
         if f"paused at {step}" in line:
@@ -352,7 +347,7 @@ def test_concurrent_nightly_waits_or_stops(reference, tmp_path):
 
 def test_nightly_with_stand_in_stages(tmp_path, monkeypatch):
     """nightly.run under the lock: every step once, D's recording, summary, manifest entry."""
-    from pipeline.stages import nightly, record, run_all
+    from pipeline.stages import nightly, record, runner
     from tests.test_recording import DAYS, write_outputs
 
     cfg = load_config(write_outputs(tmp_path))
@@ -372,7 +367,7 @@ def test_nightly_with_stand_in_stages(tmp_path, monkeypatch):
                 return record.run(cfg, rep, **options)
             return []
 
-    monkeypatch.setattr(run_all, "load_stage", Stage)
+    monkeypatch.setattr(runner, "load_stage", Stage)
     stream = Collect()
     paths = nightly.run(cfg, Reporter(0, stream=stream), day=DAYS[1])
     assert calls == ["synth", *STEPS]

@@ -9,7 +9,9 @@ import pytest
 from pipeline.atmosphere.wind_field import to_seconds
 from pipeline.constants import R_EARTH_M
 from pipeline.io.writers import write_era5_analysis, write_forecast
-from pipeline.stages.optimize import DayPlan, optimize_block, optimize_days
+from pipeline.optimization.blocks import optimize_block
+from pipeline.optimization.flights import DayPlan, optimize_days
+from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.probability import free_lift_grid, optimize_free_lift
 from tests.test_wind_field import analysis_world, perfect_forecast
 
@@ -79,7 +81,7 @@ def world_plan(p0=0.3, steps=201, std_m_s=0.45, half_km=2.0):
         free_lift=free_lift_grid(0.06, 0.25, steps, F_REF),
         scale=scale,
         leads_h=leads,
-        stats=(zeros, std, zeros, std),
+        stats=VelocityErrorStats(("fc-30", "fc-06"), alt, zeros, std, zeros, std),
         zones=np.array([[SITE_LAT - dlat, SITE_LAT + dlat, lon_c - dlon, lon_c + dlon]]),
         h1_m=19_000.0,
         h2_m=21_000.0,
@@ -302,8 +304,8 @@ def test_decision_rows_say_why_when_and_whether_usable(world_files, tmp_path):
     (12 UTC, issued 18 UTC the day before) is usable and the -6 h run (00 UTC, issued
     06 UTC) is not; missing data give "no-data" with the reason, not "stop"."""
     from pipeline.config import load_config
+    from pipeline.optimization.tables import decision_rows
     from pipeline.outputs import DECISION_COLUMNS, DECISION_EXTRA_COLUMNS
-    from pipeline.stages.optimize import decision_rows
     from tests.conftest import write_config
 
     days = world_files[0]
@@ -327,7 +329,7 @@ def test_decision_margins_are_those_of_the_p_hat_balloon(world_files, tmp_path):
     the M_gr + M_bal balloon, and dm_lower_eq24_kg (M_gr alone) is the more generous one."""
     from pipeline.balloon.gas import free_lift_from_gas_mass
     from pipeline.config import load_config
-    from pipeline.stages.optimize import decision_rows
+    from pipeline.optimization.tables import decision_rows
     from tests.conftest import write_config
 
     days = world_files[0]

@@ -23,8 +23,9 @@ from rerun.chunk import RrdReader
 
 from pipeline.config import load_config
 from pipeline.constants import R_EARTH_M
+from pipeline.decision import usable_flags
 from pipeline.errors import DataError, InputError
-from pipeline.io.products import open_optimize, outcome_text, read_error_stats
+from pipeline.io.products import open_optimize, outcome_text, read_decisions, read_error_stats
 from pipeline.recording.campaign import (
     BLOCK,
     CampaignData,
@@ -46,7 +47,6 @@ from pipeline.recording.plot2d import nice_ticks
 from pipeline.recording.season import panel_frame, record_season, season_panels
 from pipeline.report import Reporter
 from pipeline.stages import record
-from pipeline.stages.decide import usable_flags
 from tests.conftest import config_toml
 
 LEADS_H = (30, 18, 6)
@@ -255,7 +255,7 @@ def test_nice_ticks():
 
 def first_day_data(cfg):
     """What the record stage gathers for the first campaign day."""
-    decisions = record.read_decisions(cfg.out_dir / "decisions.csv")
+    decisions = read_decisions(cfg.out_dir / "decisions.csv")
     stats = read_error_stats(cfg.out_dir / "error_stats.nc", record.lead_sources(decisions))
     with open_optimize(cfg.out_dir / "optimize.nc") as opt:
         return record.day_data(cfg, DAYS[0], decisions, opt, stats)

@@ -12,8 +12,8 @@ import pytest
 from rerun.chunk import RrdReader
 
 from pipeline.report import Reporter
-from pipeline.stages import run_all
-from pipeline.stages.run_all import standard_steps
+from pipeline.stages import runner
+from pipeline.stages.runner import graph_steps
 from tests.test_nightly import TINY
 from tests.test_recording import verify_recordings
 
@@ -21,7 +21,7 @@ ROOT = TINY.parents[1]
 
 
 def test_steps_in_design_order():
-    assert [s.name for s in standard_steps()] == [
+    assert [s.name for s in graph_steps()] == [
         "synth",
         "build-db",
         "fit-stats",
@@ -45,13 +45,13 @@ def test_steps_run_in_order_with_timings(monkeypatch):
         def ensure_world(self, cfg, rep):
             calls.append((self.name, "world"))
 
-    monkeypatch.setattr(run_all, "load_stage", Stage)
-    timings = run_all.run_steps(None, Reporter(-1), standard_steps(day="D"), "nightly")
-    assert [c[0] for c in calls] == [s.command for s in standard_steps()]
+    monkeypatch.setattr(runner, "load_stage", Stage)
+    timings = runner.run_steps(None, Reporter(-1), graph_steps(day="D"), "nightly")
+    assert [c[0] for c in calls] == [s.command for s in graph_steps()]
     assert calls[0][1] == "world"
     assert dict(calls)["optimize"] == {"day": "D"} and dict(calls)["record"] == {"day": "D"}
     assert dict(calls)["build-db"] == {}
-    assert list(timings) == [s.name for s in standard_steps()]
+    assert list(timings) == [s.name for s in graph_steps()]
 
 
 @pytest.mark.slow
@@ -69,7 +69,7 @@ def test_run_on_the_tiny_world(tmp_path):
     assert "make view" in done.stdout and str(out / "decisions.csv") in done.stdout
     manifest = json.loads((out / "manifest.json").read_text())
     timings = manifest["stages"]["run"]["stage_timings_s"]
-    assert set(timings) == {s.name for s in standard_steps()}
+    assert set(timings) == {s.name for s in graph_steps()}
     assert all(t >= 0 for t in timings.values())
     decisions = pd.read_csv(out / "decisions.csv", parse_dates=["day"])
     days = sorted(set(decisions["day"].dt.date))

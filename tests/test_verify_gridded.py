@@ -30,10 +30,11 @@ from pipeline.config import load_config
 from pipeline.constants import R_EARTH_M
 from pipeline.errors import DataError, InputError
 from pipeline.io.readers import open_analysis
-from pipeline.io.soundings import great_circle_m, path_length_m
+from pipeline.io.soundings import great_circle_m, open_sounding, path_length_m
 from pipeline.report import Reporter
 from pipeline.stages import verify_sounding as vs
 from pipeline.trajectory import integrate_ascents
+from pipeline.verification.sounding import predict_track
 from tests.conftest import ROOT, VERIFY_CSV_COLUMNS, run_cli
 from tests.test_soundings import QC_ATTRS
 
@@ -333,10 +334,10 @@ def test_analysis_followed_in_time_matters(world):
     (not followed over the 73 min of flight) misses the track by kilometres at 20 km."""
     misses = []
     for day in DAYS:
-        s = vs.open_sounding(world["sondes"] / f"{_stem(day)}.cdf")
+        s = open_sounding(world["sondes"] / f"{_stem(day)}.cdf")
         t0 = s.track.time[0]
         frozen = AnalysisField.from_dataset(world["analysis"], t0, s.track.time[-1], frozen_at=t0)
-        lat, lon = vs.predict_track(frozen, s.track)
+        lat, lon = predict_track(frozen, s.track)
         i = int(np.searchsorted(s.track.altitude_m, 20_000.0))
         misses.append(great_circle_m(lat[i], lon[i], s.track.lat[i], s.track.lon[i]))
     print(f"\nanalysis frozen at launch: error at 20 km {np.round(np.array(misses) / 1e3, 2)} km")

@@ -19,6 +19,7 @@ from pipeline.constants import R_EARTH_M
 from pipeline.io.soundings import Profile, Track, great_circle_m, open_sounding, path_length_m
 from pipeline.report import Reporter
 from pipeline.stages import verify_sounding as vs
+from pipeline.verification.sounding import predict_track
 from tests.conftest import VERIFY_CSV_COLUMNS
 from tests.test_soundings import ARM_FILE, write_arm
 
@@ -61,7 +62,7 @@ def test_predict_track_linear_shear_and_sphere():
     z = np.linspace(0.0, 30_000.0, 31)
     prof = Profile(z, 1e5 * np.exp(-z / 7000), a * z, np.full(z.shape, v), 288 - 0.0065 * z)
     t = np.arange(0.0, 5000.0, 1.0)
-    lat, lon = vs.predict_track(ProfileField(prof), _track(t, w * t))
+    lat, lon = predict_track(ProfileField(prof), _track(t, w * t))
     lat_exact = 34.0 + np.rad2deg(v * t / R_EARTH_M)
     np.testing.assert_allclose(lat, lat_exact, rtol=0, atol=1e-10)
     phi = np.deg2rad(lat_exact)
@@ -76,7 +77,7 @@ def test_predict_track_linear_shear_and_sphere():
     )
     # above the profile's top: NaN from there on (a step is judged at its mid-altitude, so
     # the sample whose step straddles the top is still given)
-    lat2, _ = vs.predict_track(ProfileField(prof), _track(t, 7.0 * t))
+    lat2, _ = predict_track(ProfileField(prof), _track(t, 7.0 * t))
     top = np.searchsorted(7.0 * t, 30_000.0, side="right")
     assert np.isfinite(lat2[: top + 1]).all() and np.isnan(lat2[top + 1 :]).all()
 
@@ -89,7 +90,7 @@ def test_arm_own_winds_reproduce_gps_track(real_samples):
     within max(1 % of the path flown so far, 0.5 km) of its GPS position at every altitude."""
     s = open_sounding(real_samples / ARM_FILE)
     tr = s.track
-    lat, lon = vs.predict_track(ProfileField(s.profile), tr)
+    lat, lon = predict_track(ProfileField(s.profile), tr)
     error_m = great_circle_m(lat, lon, tr.lat, tr.lon)
     path_m = path_length_m(tr.lat, tr.lon)
     assert np.isfinite(error_m).all()

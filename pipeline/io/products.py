@@ -15,31 +15,21 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from pipeline.days import campaign_days, history_days
 from pipeline.errors import DataError, InputError
+from pipeline.graph import writer_of
 from pipeline.outputs import (
-    CAMPAIGN_NAME,
-    DECISIONS_NAME,
+    DECISION_COLUMNS,
     ERROR_STATS_NAME,
     FAILURE,
-    HISTORY_NAME,
     OPTIMIZE_NAME,
     SUCCESS,
-    THRESHOLDS_NAME,
     TRAJECTORIES_NAME,
 )
+from pipeline.stats.error_stats import BIAS_CORRECTED, VelocityErrorStats
 
 ACTUAL = "actual"
 """The source of trajectories.nc the others are compared with."""
-STAGE_OF = {
-    TRAJECTORIES_NAME: "build-db",
-    ERROR_STATS_NAME: "fit-stats",
-    THRESHOLDS_NAME: "indices",
-    OPTIMIZE_NAME: "optimize",
-    DECISIONS_NAME: "optimize",
-    HISTORY_NAME: "optimize",
-    CAMPAIGN_NAME: "decide",
-}
-"""Which stage writes each file (for the message of a missing one)."""
 FALSE_WORDS = ("", "0", "0.0", "false", "no", "off", "none")
 STAT_NAMES = ("mean_east", "std_east", "mean_north", "std_north")
 LEGACY_OUTCOME = {"true": SUCCESS, "1": SUCCESS, "1.0": SUCCESS}
@@ -48,9 +38,9 @@ LEGACY_OUTCOME |= {"false": FAILURE, "0": FAILURE, "0.0": FAILURE}
 
 
 def need(path: Path) -> Path:
-    """``path``, or InputError naming the stage that writes it (STAGE_OF)."""
+    """``path``, or InputError naming the stage that writes it (pipeline.graph.writer_of)."""
     if not path.exists():
-        raise InputError(f"{path}: not found; run `balloon-pipeline {STAGE_OF[path.name]}` first")
+        raise InputError(f"{path}: not found; run `balloon-pipeline {writer_of(path.name)}` first")
     return path
 
 
@@ -153,30 +143,36 @@ def open_trajectories(cfg) -> TrajectoryDB:
         )
 
 
+def history_mask(cfg, db: TrajectoryDB) -> np.ndarray:
+    """Days of ``db`` that are history days; DataError if there are none."""
+    mask = np.isin(db.day, history_days(cfg))
+    if not mask.any():
+        sc = cfg.schedule
+        raise DataError(
+            f"{db.path}: day: no history days ({sc.history_start} to "
+            f"{sc.history_end}, months {list(sc.season_months)}); rerun build-db"
+        )
+    return mask
+
+
+def skipped_days(cfg, db: TrajectoryDB) -> dict[str, str]:
+    """History/campaign days absent from the database or without an actual trajectory."""
+    wanted = np.unique(np.concatenate([history_days(cfg), campaign_days(cfg)]))
+    out = {str(d)[:10]: f"not in {TRAJECTORIES_NAME}" for d in np.setdiff1d(wanted, db.day)}
+    no_actual = ~np.isfinite(db.lat_deg[:, db.index(ACTUAL)]).any(axis=-1)
+    out.update({str(d)[:10]: "no actual trajectory" for d in db.day[no_actual]})
+    return out
+
+
 # ----------------------------------------------------------------------------- error_stats.nc
 
 
-@dataclass(frozen=True)
-class ErrorStats:
-    """Fitted velocity-error statistics of some sources: (source, altitude) [m s-1]."""
-
-    path: Path
-    sources: list[str]
-    altitude_m: np.ndarray
-    mean_east: np.ndarray
-    std_east: np.ndarray
-    mean_north: np.ndarray
-    std_north: np.ndarray
-    attrs: dict
-
-    def arrays(self) -> tuple[np.ndarray, ...]:
-        """(mean_east, std_east, mean_north, std_north), each (source, altitude)."""
-        return self.mean_east, self.std_east, self.mean_north, self.std_north
-
-
-def read_error_stats(path: Path, sources, altitude_m=None) -> ErrorStats:
-    """The statistics of ``sources`` from error_stats.nc; DataError naming the file when a
-    variable or a source is missing, or the altitude grid differs from ``altitude_m``."""
+def read_error_stats(
+    path: Path, sources, altitude_m=None, centre: str = BIAS_CORRECTED
+) -> VelocityErrorStats:
+    """The statistics of ``sources`` from error_stats.nc under the ``centre`` convention
+    (``[stats] centre``); DataError naming the file when a variable or a source is missing,
+    or the altitude grid differs from ``altitude_m``."""
     with _open_netcdf(path) as ds:
         missing = [v for v in STAT_NAMES if v not in ds.variables]
         if missing:
@@ -193,13 +189,15 @@ def read_error_stats(path: Path, sources, altitude_m=None) -> ErrorStats:
         absent = [s for s in sources if s not in have]
         if absent:
             raise DataError(f"{path}: source: no statistics for {', '.join(absent)} (has {have})")
-        sel = ds[list(STAT_NAMES)].sel(source=list(sources)).transpose("source", "altitude")
-        return ErrorStats(
-            path,
-            list(sources),
+        names = list(STAT_NAMES) + (["n"] if "n" in ds.variables else [])
+        sel = ds[names].sel(source=list(sources)).transpose("source", "altitude")
+        return VelocityErrorStats(
+            tuple(sources),
             alt,
             *(sel[v].values.astype(float) for v in STAT_NAMES),
-            attrs=dict(ds.attrs),
+            n=sel["n"].values if "n" in names else None,
+            centre=centre,
+            attrs={**ds.attrs, "path": str(path)},
         )
 
 
@@ -291,3 +289,11 @@ def open_optimize(path: Path) -> xr.Dataset:
             ds.close()
             raise DataError(f"{path}: variable {name}: expected dims {dims}, found {found}")
     return ds
+
+
+def read_decisions(path: Path) -> pd.DataFrame:
+    """decisions.csv with `day` as launch datetimes and `date` as calendar dates, sorted by
+    day and lead (longest first)."""
+    df = read_decisions_csv(path, DECISION_COLUMNS)
+    df["date"] = df["day"].dt.date
+    return df.sort_values(["day", "lead_h"], ascending=[True, False]).reset_index(drop=True)

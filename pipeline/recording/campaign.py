@@ -54,7 +54,7 @@ class CampaignData:
     actual_success : (D, L) success | failure | unknown | pending.
     post_flight : campaign.csv (the post-flight table, Table 3).
     acting : (D,) lead index of the update the board acts on each day, the last one usable
-        before the decision was due (:func:`pipeline.stages.decide.last_usable`); -1 when none.
+        before the decision was due (:func:`pipeline.decision.last_usable`); -1 when none.
     """
 
     days: np.ndarray

@@ -76,7 +76,7 @@ class DayData:
     decision : confirm | board | stop | no-data (L,); reason : why, "" if nothing to say (L,).
     usable : 1.0 / 0.0 / NaN (not told): the run was usable before the decision was due (L,).
     acting : index of the update the board acts on, the last one usable in time
-        (:func:`pipeline.stages.decide.last_usable`), -1 when none was; the actual
+        (:func:`pipeline.decision.last_usable`), -1 when none was; the actual
         trajectory is the one flown at its f_opt (the shortest lead's when none was usable).
     run_init, issued_at : each update's run init and init + dissemination delay (L,)
         datetime64[ns], NaT where not told; decision_due : launch - decision_lead_h.

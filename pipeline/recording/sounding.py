@@ -59,7 +59,7 @@ def _blueprint(frame: MapFrame, t_end_s: float) -> rrb.Blueprint:
 
 def record_verification(result, path: str | Path) -> Path:
     """Write OUT/recordings/verify-<stem>.rrd for one
-    :class:`pipeline.stages.verify_sounding.Verification`."""
+    :class:`pipeline.verification.sounding.Verification`."""
     s = result.sounding
     tr = s.track
     lat0, lon0 = float(tr.lat[0]), float(tr.lon[0])

@@ -13,7 +13,7 @@ forecast init or a step of the ascent missing, or NaN in any of them) is skipped
 with its reason in manifest.json. Days are integrated in blocks of BLOCK_DAYS through
 pipeline.compute (dask), every source of a block in three vectorised calls. A re-run keeps
 the days already in trajectories.nc when the parts of the configuration that shape the
-trajectories are unchanged (:mod:`pipeline.stages.build_key`) and computes only the
+trajectories are unchanged (:mod:`pipeline.build_key`) and computes only the
 missing days.
 """
 
@@ -29,6 +29,7 @@ import xarray as xr
 
 from pipeline.atmosphere.wind_field import AnalysisField, ForecastField, to_seconds
 from pipeline.balloon.ascent import AscentProfile
+from pipeline.build_key import build_sha256
 from pipeline.compute import map_blocks
 from pipeline.config import Config
 from pipeline.coverage import data_availability, input_paths, iso
@@ -38,7 +39,6 @@ from pipeline.io.manifest import describe_inputs, update_manifest
 from pipeline.io.products import is_synthetic
 from pipeline.io.readers import check_region, open_cached
 from pipeline.outputs import TRAJECTORIES_NAME
-from pipeline.stages.build_key import build_sha256
 from pipeline.trajectory import integrate_ascents
 
 BLOCK_DAYS = 32

@@ -13,12 +13,11 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from pipeline.days import campaign_days, history_days
-from pipeline.errors import DataError
+from pipeline.days import campaign_days
 from pipeline.io.atomic import write_netcdf_atomic
 from pipeline.io.manifest import describe_inputs, update_manifest
-from pipeline.io.products import ACTUAL, TrajectoryDB, open_trajectories
-from pipeline.outputs import ERROR_STATS_NAME, TRAJECTORIES_NAME
+from pipeline.io.products import ACTUAL, TrajectoryDB, history_mask, open_trajectories, skipped_days
+from pipeline.outputs import ERROR_STATS_NAME, synthetic_label
 from pipeline.stats.calibration import (
     CALIBRATION_FOLDS,
     CALIBRATION_LEVELS,
@@ -27,12 +26,11 @@ from pipeline.stats.calibration import (
     coverage_error,
 )
 from pipeline.stats.dispersion import PAPER_LEVEL, k_for_level
+from pipeline.stats.error_stats import BIAS_CORRECTED, CENTRES
 from pipeline.stats.gaussian import fit_gaussian, normality_tests
 from pipeline.stats.velocity import velocity_errors
 
-CENTRES = ("prediction", "bias_corrected")
 """The ellipse centres of ``coverage`` (dimension ``centre``), in that order."""
-CORRECTED = CENTRES[1]
 CENTRE_DEFAULT_REASON = (
     "The default is bias_corrected: on the default synthetic world its out-of-sample ellipse "
     "coverage is closer to nominal (mean |coverage - nominal| 0.38 % against 0.51 % centred "
@@ -41,32 +39,6 @@ CENTRE_DEFAULT_REASON = (
     "the mean."
 )
 SUMMARY_ALTITUDES_M = (5000.0, 10000.0, 15000.0, 20000.0, 25000.0)
-
-
-def synthetic_label(synthetic: bool) -> str:
-    """ " (SYNTHETIC world)" when the data are synthetic, else ""."""
-    return " (SYNTHETIC world)" if synthetic else ""
-
-
-def history_mask(cfg, db: TrajectoryDB) -> np.ndarray:
-    """Days of ``db`` that are history days; DataError if there are none."""
-    mask = np.isin(db.day, history_days(cfg))
-    if not mask.any():
-        sc = cfg.schedule
-        raise DataError(
-            f"{db.path}: day: no history days ({sc.history_start} to "
-            f"{sc.history_end}, months {list(sc.season_months)}); rerun build-db"
-        )
-    return mask
-
-
-def skipped_days(cfg, db: TrajectoryDB) -> dict[str, str]:
-    """History/campaign days absent from the database or without an actual trajectory."""
-    wanted = np.unique(np.concatenate([history_days(cfg), campaign_days(cfg)]))
-    out = {str(d)[:10]: f"not in {TRAJECTORIES_NAME}" for d in np.setdiff1d(wanted, db.day)}
-    no_actual = ~np.isfinite(db.lat_deg[:, db.index(ACTUAL)]).any(axis=-1)
-    out.update({str(d)[:10]: "no actual trajectory" for d in db.day[no_actual]})
-    return out
 
 
 def compute_errors(db: TrajectoryDB):
@@ -97,7 +69,7 @@ def error_stats_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Data
     ]
     camp = np.isin(db.day, campaign_days(cfg)) & ~hist
     cov_camp = coverage_counts(
-        e_east[camp], e_north[camp], fit_e, fit_n, bias_corrected=cfg.stats.centre == CORRECTED
+        e_east[camp], e_north[camp], fit_e, fit_n, bias_corrected=cfg.stats.centre == BIAS_CORRECTED
     )
 
     dsa, sa, sal = (

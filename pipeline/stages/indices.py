@@ -21,9 +21,8 @@ import pandas as pd
 from pipeline.errors import DataError
 from pipeline.io.atomic import write_csv_atomic
 from pipeline.io.manifest import describe_inputs, update_manifest
-from pipeline.io.products import ACTUAL, TrajectoryDB, open_trajectories
-from pipeline.outputs import INDICES_NAME, THRESHOLDS_NAME
-from pipeline.stages.fit_stats import history_mask, skipped_days, synthetic_label
+from pipeline.io.products import ACTUAL, TrajectoryDB, history_mask, open_trajectories, skipped_days
+from pipeline.outputs import INDICES_NAME, THRESHOLDS_NAME, synthetic_label
 from pipeline.stats.indices import (
     ReliabilityIndices,
     decision_thresholds,

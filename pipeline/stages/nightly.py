@@ -25,12 +25,17 @@ from pipeline.days import campaign_days, next_launch_day, slowest_flight_s
 from pipeline.errors import DataError
 from pipeline.io import atomic
 from pipeline.io.manifest import update_manifest
-from pipeline.io.products import outputs_synthetic
+from pipeline.io.products import outputs_synthetic, read_decisions
 from pipeline.io.readers import open_forecast
 from pipeline.lock import output_lock
-from pipeline.outputs import CAMPAIGN_RECORDING, DECISIONS_NAME, NO_DATA, RECORDINGS_DIR
-from pipeline.stages.record import day_recording_path, read_decisions
-from pipeline.stages.run_all import run_steps, standard_steps
+from pipeline.outputs import (
+    CAMPAIGN_RECORDING,
+    DECISIONS_NAME,
+    NO_DATA,
+    RECORDINGS_DIR,
+    day_recording_path,
+)
+from pipeline.stages.runner import graph_steps, run_steps
 
 """Names pipeline.io.atomic gives its temporary files (``.NAME.RANDOM.tmp``)."""
 
@@ -121,13 +126,13 @@ def run(cfg, rep, day: dt.date | None = None, fetch: bool = False) -> list[Path]
         fetch_usable(cfg, rep, day)
     with output_lock(out, rep, "nightly"):
         remove_temporaries(out, rep)
-        n = len(standard_steps())
+        n = len(graph_steps())
         # the world first: the default day is read from its forecasts
-        timings = run_steps(cfg, rep, standard_steps()[:1], "nightly", total=n)
+        timings = run_steps(cfg, rep, graph_steps()[:1], "nightly", total=n)
         if day is None:
             day = latest_forecast_day(cfg)
             rep.info(f"nightly: day {day} (the latest the forecasts cover)")
-        timings |= run_steps(cfg, rep, standard_steps(day=day)[1:], "nightly", first=2, total=n)
+        timings |= run_steps(cfg, rep, graph_steps(day=day)[1:], "nightly", first=2, total=n)
         update_manifest(
             cfg,
             "nightly",

@@ -4,7 +4,7 @@ Reads OUT/decisions.csv, OUT/optimize.nc, OUT/error_stats.nc and OUT/campaign.cs
 one recording per campaign day (`recordings/YYYY-MM-DD.rrd`, or only ``day``) and the
 campaign recording (`recordings/campaign.rrd`). The actual trajectory of a day is the one
 flown with the f_opt of the last forecast update usable before the decision was due
-(:func:`pipeline.stages.decide.last_usable`), the update the board acts on; when no update
+(:func:`pipeline.decision.last_usable`), the update the board acts on; when no update
 was usable in time, that of the shortest lead.
 """
 
@@ -18,38 +18,29 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from pipeline.decision import last_usable, usable_flags
 from pipeline.errors import DataError, InputError
 from pipeline.io import products
 from pipeline.io.manifest import update_manifest
-from pipeline.io.products import read_decisions_csv
+from pipeline.io.products import read_decisions
 from pipeline.outputs import (
     CAMPAIGN_NAME,
     CAMPAIGN_RECORDING,
-    DECISION_COLUMNS,
     DECISIONS_NAME,
     ERROR_STATS_NAME,
     OPTIMIZE_NAME,
     RECORDINGS_DIR,
+    day_recording_path,
+    lead_source,
 )
 from pipeline.recording.campaign import CampaignData, write_campaign_recording
 from pipeline.recording.day import DayData, write_day_recording
-from pipeline.stages.decide import last_usable, usable_flags
-
-
-def day_recording_path(out_dir: Path, day: dt.date) -> Path:
-    return out_dir / RECORDINGS_DIR / f"{day.isoformat()}.rrd"
-
-
-def read_decisions(path: Path) -> pd.DataFrame:
-    """decisions.csv with `day` as launch datetimes and `date` as calendar dates."""
-    df = read_decisions_csv(path, DECISION_COLUMNS)
-    df["date"] = df["day"].dt.date
-    return df.sort_values(["day", "lead_h"], ascending=[True, False]).reset_index(drop=True)
+from pipeline.stats.error_stats import VelocityErrorStats
 
 
 def lead_sources(rows: pd.DataFrame) -> list[str]:
     """The error_stats.nc source "fc-LL" of each distinct lead of decisions rows, in order."""
-    return [f"fc-{int(lead):02d}" for lead in dict.fromkeys(rows["lead_h"])]
+    return [lead_source(lead) for lead in dict.fromkeys(rows["lead_h"])]
 
 
 def utc_times(rows: pd.DataFrame, column: str) -> np.ndarray:
@@ -62,7 +53,7 @@ def utc_times(rows: pd.DataFrame, column: str) -> np.ndarray:
 
 
 def day_data(
-    cfg, day: dt.date, decisions: pd.DataFrame, opt: xr.Dataset, stats: products.ErrorStats
+    cfg, day: dt.date, decisions: pd.DataFrame, opt: xr.Dataset, stats: VelocityErrorStats
 ) -> DayData:
     """Gather what the recording of ``day`` shows from the stage outputs."""
     rows = decisions[decisions["date"] == day]
@@ -74,10 +65,10 @@ def day_data(
             f"{leads.tolist()} of decisions.csv missing; rerun optimize"
         )
     o = opt.sel(day=match).isel(day=0).sel(lead_h=leads)
-    missing = [n for n in lead_sources(rows) if n not in stats.sources]
-    if missing:
-        raise DataError(f"{stats.path}: source: {missing} missing (have {stats.sources})")
-    j = [stats.sources.index(n) for n in lead_sources(rows)]
+    try:
+        st = stats.select(lead_sources(rows)).with_centre(cfg.stats.centre)
+    except KeyError as err:
+        raise DataError(f"{stats.attrs.get('path', ERROR_STATS_NAME)}: source: {err}") from None
     acting = last_usable(rows)["lead_h"].to_numpy()
     acting_i = int(np.flatnonzero(leads == acting[0])[0]) if acting.size else -1
     usable = usable_flags(rows)
@@ -123,11 +114,11 @@ def day_data(
         - np.timedelta64(int(round(cfg.schedule.decision_lead_h * 3600)), "s"),
         actual_success=rows["actual_success"].to_numpy(dtype=str),
         stats_altitude_m=stats.altitude_m,
-        std_east_m_s=stats.std_east[j],
-        std_north_m_s=stats.std_north[j],
-        mean_east_m_s=stats.mean_east[j],
-        mean_north_m_s=stats.mean_north[j],
-        bias_corrected=cfg.stats.centre == "bias_corrected",
+        std_east_m_s=st.std_east,
+        std_north_m_s=st.std_north,
+        mean_east_m_s=st.mean_east,
+        mean_north_m_s=st.mean_north,
+        bias_corrected=st.bias_corrected,
         synthetic=products.is_synthetic(cfg, opt, stats.attrs),
         **col,
     )
@@ -187,7 +178,9 @@ def run(cfg, rep, day: dt.date | None = None) -> list[Path]:
             )
         dates = [day]
     written = []
-    stats = products.read_error_stats(out / ERROR_STATS_NAME, lead_sources(decisions))
+    stats = products.read_error_stats(
+        out / ERROR_STATS_NAME, lead_sources(decisions), centre=cfg.stats.centre
+    )
     with products.open_optimize(out / OPTIMIZE_NAME) as opt:
         for d in rep.progress(dates, label="record"):
             path = write_day_recording(

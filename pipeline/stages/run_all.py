@@ -1,4 +1,5 @@
-"""`run`: every stage in order on one config (DESIGN 2), then a summary of what was written.
+"""`run`: every stage of the graph in order on one config (DESIGN 2), then a summary of what
+was written; ``--dry-run`` prints the graph and what would run (:mod:`pipeline.stages.runner`).
 
 The synthetic world is written first when the config asks for it and its files are absent.
 Each stage's wall time goes into ``manifest.json`` (entry ``run``: ``stage_timings_s``) with
@@ -7,11 +8,7 @@ the days the stages skipped; no other output carries a timing.
 
 from __future__ import annotations
 
-import os
-import sys
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline.io.manifest import read_manifest, update_manifest
@@ -25,10 +22,8 @@ from pipeline.outputs import (
     THRESHOLDS_NAME,
     TRAJECTORIES_NAME,
 )
-from pipeline.stages.registry import load_stage
+from pipeline.stages.runner import dry_run_text, graph_steps, run_steps
 
-PAUSE_ENV = "BALLOON_PIPELINE_PAUSE_AT"
-"""Test hook: ``run``/``nightly`` stop (sleep until killed) as the named step starts."""
 OUTPUT_NAMES = (
     TRAJECTORIES_NAME,
     ERROR_STATS_NAME,
@@ -39,58 +34,6 @@ OUTPUT_NAMES = (
     CAMPAIGN_NAME,
 )
 VIEW_HINT = "make view   (or: .venv/bin/rerun {recordings}/*.rrd, with `rerun analytics disable`)"
-
-
-@dataclass(frozen=True)
-class Step:
-    """One step of a run: its name, the CLI command whose module it calls, and the call."""
-
-    name: str
-    command: str
-    call: Callable
-
-
-def standard_steps(day=None) -> list[Step]:
-    """synth (if needed), build-db, fit-stats, indices, optimize, decide, record.
-
-    With ``day``, optimize and record work on that day only (the nightly job).
-    """
-    one = {} if day is None else {"day": day}
-    return [
-        Step("synth", "synth", lambda m, cfg, rep: m.ensure_world(cfg, rep)),
-        Step("build-db", "build-db", lambda m, cfg, rep: m.run(cfg, rep)),
-        Step("fit-stats", "fit-stats", lambda m, cfg, rep: m.run(cfg, rep)),
-        Step("indices", "indices", lambda m, cfg, rep: m.run(cfg, rep)),
-        Step("optimize", "optimize", lambda m, cfg, rep: m.run(cfg, rep, **one)),
-        Step("decide", "decide", lambda m, cfg, rep: m.run(cfg, rep)),
-        Step("record", "record", lambda m, cfg, rep: m.run(cfg, rep, **one)),
-    ]
-
-
-def pause_if_asked(name: str, rep) -> None:
-    """The kill-point hook of the tests: sleep forever when PAUSE_ENV names this step."""
-    if os.environ.get(PAUSE_ENV) == name:
-        rep.info(f"paused at {name} ({PAUSE_ENV}); pid {os.getpid()}")
-        sys.stderr.flush()
-        while True:
-            time.sleep(3600)
-
-
-def run_steps(
-    cfg, rep, steps: list[Step], what: str, first: int = 1, total: int | None = None
-) -> dict[str, float]:
-    """Run ``steps`` in order, announcing each as step ``first``... of ``total``; return the
-    wall time of each. [s]"""
-    modules = [load_stage(step.command) for step in steps]
-    timings = {}
-    total = len(steps) if total is None else total
-    for i, (step, module) in enumerate(zip(steps, modules, strict=True), first):
-        rep.info(f"{what} [{i}/{total}] {step.name}")
-        pause_if_asked(step.name, rep)
-        t0 = time.monotonic()
-        step.call(module, cfg, rep)
-        timings[step.name] = round(time.monotonic() - t0, 3)
-    return timings
 
 
 def skipped_items(out_dir: Path) -> dict[str, dict]:
@@ -116,11 +59,15 @@ def outputs_summary(out_dir: Path) -> list[str]:
     return lines
 
 
-def run(cfg, rep, **options) -> list[Path]:
-    """Every stage in order; stage timings and skipped days into manifest.json."""
+def run(cfg, rep, dry_run: bool = False, **options) -> list[Path]:
+    """Every stage of the graph in order; stage timings and skipped days into manifest.json.
+    ``dry_run``: print the graph with what is up to date and what would run, change nothing."""
+    if dry_run:
+        rep.result(dry_run_text(cfg))
+        return []
     t0 = time.monotonic()
     out = cfg.out_dir
-    timings = run_steps(cfg, rep, standard_steps(), "run")
+    timings = run_steps(cfg, rep, graph_steps(), "run")
     skipped = skipped_items(out)
     update_manifest(
         cfg,

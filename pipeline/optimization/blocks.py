@@ -1,0 +1,197 @@
+"""Optimisation of launch days in blocks: inputs opened once per block, the days that
+cannot be flown listed with why, and the per-block work mapped through dask.
+
+A block opens the analysis and forecast files once (:func:`pipeline.io.readers.open_cached`),
+holds every available (day, lead) run in one forecast field and every covered day's window
+in one analysis field (:mod:`pipeline.coverage`), and calls
+:func:`pipeline.optimization.flights.optimize_days` once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from pipeline.compute import map_blocks
+from pipeline.coverage import analysis_availability, forecast_availability, input_paths, iso
+from pipeline.io.readers import open_cached
+from pipeline.optimization.flights import DayPlan, first_gap_m, optimize_days
+from pipeline.outputs import ERROR_STATS_NAME, FAILURE, PENDING, SUCCESS, UNKNOWN, lead_source
+
+BLOCK_DAYS = 32
+"""Launch days per dask task: their (day, lead, free lift) trajectories fly in one call."""
+
+
+@dataclasses.dataclass
+class BlockResult:
+    """The optimisation of the days of one block that could be flown, and why others not."""
+
+    days: np.ndarray
+    """Launch datetimes (d,) datetime64[ns]."""
+    arrays: dict[str, np.ndarray]
+    """:func:`pipeline.optimization.flights.optimize_days` output, each (d, L, ...)."""
+    skipped: dict[str, str]
+    """{YYYY-MM-DD: reason}"""
+
+
+def optimize_block(
+    days, *, plan: DayPlan, analysis_paths, forecast_paths, issued_f_opt=None
+) -> BlockResult:
+    """:func:`optimize_days` for the launch datetimes ``days`` (one dask task).
+
+    One forecast field holds every available (day, lead) run of the block and one analysis
+    field every covered day's window (:mod:`pipeline.coverage`). A (day, lead) whose run is
+    missing, holds NaN, left the data or meets NaN statistics in [h1, h2] gets P_opt NaN and
+    a ``reason``; a day whose analyses do not cover the flight gets the outcome "pending"
+    (the analyses end before it) or "unknown". A day without any forecast run is skipped,
+    with the reason. ``issued_f_opt``: {YYYY-MM-DD: f_opt (L,)} of decisions already issued.
+    """
+    from pipeline.atmosphere.wind_field import AnalysisField, ForecastField, to_seconds
+
+    days = np.asarray(days, dtype="datetime64[ns]")
+    ana, fc = open_cached("analysis", analysis_paths), open_cached("forecast", forecast_paths)
+    flight_s = float(np.ceil(np.nanmax(plan.t_h_s(plan.free_lift[0]))))  # slowest ascent
+    launch_s = to_seconds(days)
+    fc_reason, inits = forecast_availability(launch_s, flight_s, fc, plan.leads_h)
+    some = (fc_reason == "").any(axis=1)
+    skipped = {str(d)[:10]: fc_reason[i, 0] for i, d in enumerate(days) if not some[i]}
+    days, launch_s, fc_reason = days[some], launch_s[some], fc_reason[some]
+    inits_s = np.stack([inits[lead][some] for lead in plan.leads_h], axis=1)  # (D, L)
+    if days.size == 0:
+        return BlockResult(days, {}, skipped)
+    t_end = days + np.timedelta64(int(flight_s), "s")
+    n_days, n_leads = days.size, plan.leads_h.size
+    fc_ok = (fc_reason == "").ravel()
+    init_ns = (inits_s.ravel()[fc_ok] * 1e9).astype(np.int64).astype("datetime64[ns]")
+    fc_field = ForecastField.from_dataset(
+        fc, init_ns, np.repeat(days, n_leads)[fc_ok], np.repeat(t_end, n_leads)[fc_ok]
+    )
+    forecast_run = np.full(n_days * n_leads, -1)
+    forecast_run[fc_ok] = np.arange(fc_ok.sum())
+    for r, k in enumerate(np.flatnonzero(fc_ok)):
+        if not fc_field.finite_run[r]:
+            fc_reason.flat[k] = (
+                f"NaN in forecast {iso(inits_s.flat[k])} ({lead_source(plan.leads_h[k % n_leads])})"
+            )
+            forecast_run[k] = -1
+    an_reason = analysis_availability(launch_s, flight_s, ana)
+    an_ok = an_reason == ""
+    analysis_run = np.full(n_days, -1)
+    an_field = None
+    if an_ok.any():
+        an_field = AnalysisField.from_dataset(ana, days[an_ok], t_end[an_ok])
+        analysis_run[an_ok] = np.arange(an_ok.sum())
+        for r, i in enumerate(np.flatnonzero(an_ok)):
+            if not an_field.finite_run[r]:
+                an_reason[i], analysis_run[i] = "NaN in the analyses (actual)", -1
+    fixed = None
+    if issued_f_opt:
+        fixed = np.array(
+            [issued_f_opt.get(str(d)[:10], np.full(n_leads, np.nan)) for d in days], dtype=float
+        )
+    arrays = optimize_days(
+        plan,
+        fc_field,
+        an_field,
+        launch_s,
+        forecast_run=forecast_run.reshape(n_days, n_leads),
+        analysis_run=analysis_run,
+        fixed_f_opt=fixed,
+    )
+    last_analysis_s = float(to_seconds(ana["time"].values).max())
+    arrays.update(
+        explanations(
+            plan, arrays, fc_reason, an_reason, launch_s + flight_s > last_analysis_s, inits_s
+        )
+    )
+    arrays["run_init_s"] = inits_s
+    return BlockResult(days, arrays, skipped)
+
+
+def explanations(plan: DayPlan, arrays, fc_reason, an_reason, beyond, inits_s) -> dict:
+    """Decision reasons and outcomes as text, (D, L) object arrays.
+
+    reason: why P_opt is NaN (the run's reason, NaN statistics in the band, the trajectory
+    at f_opt leaving the data); outcome: success | failure | unknown | pending with
+    outcome_reason; ``beyond`` (D,): the flight ends after the last analysis (pending).
+    """
+    n_days, n_leads = fc_reason.shape
+    leads = [lead_source(lead) for lead in plan.leads_h]
+    reason = np.array(fc_reason, dtype=object)
+    nb = plan.n_band
+    lo = max(int(np.searchsorted(plan.altitude_m, plan.h1_m, side="right")) - 1, 0)
+    gaussians = np.stack(plan.stats.gaussians())[:, :, lo:nb]
+    stats_nan = ~np.isfinite(gaussians).all(axis=0)  # (L, nb - lo)
+    left_m = first_gap_m(arrays["lat_pred"], arrays["t_h"], plan.altitude_m, nb)
+    act_left_m = first_gap_m(arrays["lat_actual"], arrays["t_h"], plan.altitude_m, nb)
+    outcome = np.full((n_days, n_leads), "", dtype=object)
+    outcome_reason = np.full((n_days, n_leads), "", dtype=object)
+    for i, j in np.ndindex(n_days, n_leads):
+        if np.isnan(arrays["p_opt"][i, j]) and not reason[i, j]:
+            run = f"forecast {iso(inits_s[i, j])} ({leads[j]})"
+            if stats_nan[j].any():
+                h = plan.altitude_m[lo + int(np.argmax(stats_nan[j]))]
+                reason[i, j] = f"{ERROR_STATS_NAME}: statistics of {leads[j]} NaN at {h:.0f} m"
+            elif np.isfinite(left_m[i, j]):
+                reason[i, j] = (
+                    f"{run}: the trajectory at f_opt left the forecast data (top level, "
+                    f"region or time span) at {left_m[i, j]:.0f} m"
+                )
+            else:
+                reason[i, j] = f"{run}: P_hat undefined in [h1, h2]"
+        a = arrays["actual_success"][i, j]
+        if an_reason[i]:
+            outcome[i, j] = PENDING if beyond[i] else UNKNOWN
+            outcome_reason[i, j] = an_reason[i] + (
+                " (after the last analysis)" if beyond[i] else ""
+            )
+        elif np.isnan(a):
+            outcome[i, j] = UNKNOWN
+            outcome_reason[i, j] = (
+                "the actual trajectory left the analyses (top level or region) at "
+                f"{act_left_m[i, j]:.0f} m without having been in the zone"
+            )
+        else:
+            outcome[i, j] = SUCCESS if a == 1.0 else FAILURE
+    return {"reason": reason, "outcome": outcome, "outcome_reason": outcome_reason}
+
+
+def merge_blocks(parts: list[BlockResult]) -> BlockResult:
+    """The blocks' days, arrays and skipped days, in block order."""
+    done = [p for p in parts if p.days.size]
+    arrays = (
+        {k: np.concatenate([p.arrays[k] for p in done]) for k in done[0].arrays} if done else {}
+    )
+    days = np.concatenate([p.days for p in parts]) if parts else np.array([], "datetime64[ns]")
+    return BlockResult(days, arrays, {d: why for p in parts for d, why in p.skipped.items()})
+
+
+def split_blocks(days: np.ndarray) -> list[np.ndarray]:
+    """``days`` in consecutive blocks of at most BLOCK_DAYS, of nearly equal sizes."""
+    return np.array_split(days, -(-days.size // BLOCK_DAYS)) if days.size else []
+
+
+def optimize_day_sets(
+    cfg, rep, plan: DayPlan, day_sets: list[np.ndarray], issued: dict | None = None
+) -> list[BlockResult]:
+    """Every set of launch datetimes in blocks through dask (one task list for all sets);
+    ``issued``: f_opt of decisions already issued ({YYYY-MM-DD: (L,)})."""
+    analysis_paths, forecast_paths = input_paths(cfg)
+    per_set = [split_blocks(days) for days in day_sets]
+    results = map_blocks(
+        optimize_block,
+        [b for blocks in per_set for b in blocks],
+        cfg,
+        rep,
+        label="optimize",
+        plan=plan,
+        analysis_paths=analysis_paths,
+        forecast_paths=forecast_paths,
+        issued_f_opt=issued or None,
+    )
+    out, start = [], 0
+    for blocks in per_set:
+        out.append(merge_blocks(results[start : start + len(blocks)]))
+        start += len(blocks)
+    return out

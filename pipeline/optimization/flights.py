@@ -1,0 +1,197 @@
+"""Free-lift optimisation of a block of launches (Morani et al. 2009 Sec. III, Eqs. 11-23).
+
+:func:`optimize_days` flies every (day, lead, free lift) of the grid in one call, evaluates
+P_hat on the grid, refines its maximum (Eq. 19) and the bounds where P_hat = p0 (Eq. 23) for
+every (day, lead) at once, then flies the forecast and the "actual" trajectory at f_opt.
+Between grid points the trajectory is interpolated linearly in free lift (its curvature in
+F_L gives errors below a metre on a 200-point grid) while t_h is exact.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from pipeline.stats.error_stats import VelocityErrorStats
+from pipeline.stats.probability import optimize_free_lift, p_good, p_hat
+from pipeline.stats.zones import zone_outcome
+
+
+@dataclasses.dataclass(frozen=True)
+class DayPlan:
+    """What every day's optimisation shares: grids, reference ascent, statistics, zone.
+
+    altitude_m (A,) [m]; t_h_hat_s (A,): reference ascent time [s]; free_lift (F,) [-];
+    scale(F_L) -> k of Eq. 11; leads_h (L,); stats: the statistics of the sources fc-LL
+    of the leads, (L, A), under their centre convention; zones (Z, 4) [deg]; h1_m, h2_m
+    [m]; site_lat_deg, site_lon_deg [deg]; p0, reference_free_lift [-].
+    """
+
+    altitude_m: np.ndarray
+    t_h_hat_s: np.ndarray
+    free_lift: np.ndarray
+    scale: Callable
+    leads_h: np.ndarray
+    stats: VelocityErrorStats
+    zones: np.ndarray
+    h1_m: float
+    h2_m: float
+    site_lat_deg: float
+    site_lon_deg: float
+    p0: float
+    reference_free_lift: float
+    site_altitude_m: float = 0.0
+
+    @property
+    def n_band(self) -> int:
+        """Grid altitudes up to the first at or above h2 (all the optimisation needs)."""
+        return int(
+            min(np.searchsorted(self.altitude_m, self.h2_m, side="left") + 1, self.altitude_m.size)
+        )
+
+    def t_h_s(self, free_lift) -> np.ndarray:
+        """t_h at each free lift: t_h_hat / k (Eq. 11), shape (*free_lift.shape, A). [s]"""
+        k = np.asarray(self.scale(np.asarray(free_lift, dtype=float)), dtype=float)
+        return self.t_h_hat_s / k[..., None]
+
+
+def fly(integrate, field, launch_s, plan: DayPlan, t_h_s: np.ndarray, run):
+    """Trajectories (lat, lon) (n, m) of n ascents from the site: launch times launch_s (n,)
+    [s since 1970], times t_h_s (n, m) [s], run (n,) each one's run in ``field``; rows whose
+    run is negative (no data) are not flown and stay NaN."""
+    n, m = t_h_s.shape
+    lat, lon = np.full((n, m), np.nan), np.full((n, m), np.nan)
+    fly = np.flatnonzero(run >= 0)
+    if fly.size:
+        traj = integrate(
+            field,
+            launch_s[fly],
+            np.full(fly.size, plan.site_lat_deg),
+            np.full(fly.size, plan.site_lon_deg),
+            plan.altitude_m[:m],
+            t_h_s[fly],
+            run=run[fly],
+            launch_altitude_m=plan.site_altitude_m,
+        )
+        lat[fly], lon[fly] = traj.lat, traj.lon
+    return lat, lon
+
+
+def optimize_days(
+    plan: DayPlan,
+    forecast_field,
+    analysis_field,
+    launch_s,
+    integrate=None,
+    *,
+    forecast_run=None,
+    analysis_run=None,
+    fixed_f_opt=None,
+) -> dict[str, np.ndarray]:
+    """Steps 1-4 of the module docstring for D launches at once; arrays (D, L, ...).
+
+    launch_s (D,): launch times [s since 1970-01-01 UTC]; forecast_field holds the forecast
+    runs, ``forecast_run`` (D, L) the run of each (day, lead) (default d L + i; -1: no run,
+    not flown); analysis_field: the "actual" atmosphere, ``analysis_run`` (D,) each day's
+    run (default d; -1: no analyses, not flown); fixed_f_opt (D, L): an f_opt already issued
+    (NaN: optimise), flown as it is; integrate: ``integrate_ascents`` (or a stand-in of the
+    same signature). Every (day, lead, free lift) of the grid is flown in one call, and the
+    refinement of Eqs. 19 and 23 runs on all (day, lead) problems at once.
+    Returns p_hat (D, L, F), f_opt, p_opt (NaN: missing data), f_bar_min, f_bar_max,
+    f_bar_min_at_limit, f_bar_max_at_limit (P_hat >= p0 at the grid's bound), altitude_best
+    (D, L), lat_pred, lon_pred, t_h, p_good, lat_actual, lon_actual (D, L, A), actual_success
+    (D, L) as 1.0/0.0/NaN (:func:`pipeline.stats.zones.zone_outcome`; NaN: unknown).
+    """
+    if integrate is None:
+        from pipeline.trajectory import integrate_ascents as integrate
+    launch_s = np.atleast_1d(np.asarray(launch_s, dtype=float))
+    n_days, n_leads, f = launch_s.size, plan.leads_h.size, plan.free_lift
+    n_runs, nb = n_days * n_leads, plan.n_band
+    if forecast_run is None:
+        forecast_run = np.arange(n_runs)
+    if analysis_run is None:
+        analysis_run = np.arange(n_days)
+    forecast_run = np.asarray(forecast_run, dtype=np.int64).reshape(n_runs)
+    alt_b = plan.altitude_m[:nb]
+    t_h_grid = plan.t_h_s(f)[:, :nb]  # (F, nb)
+    lat, lon = fly(
+        integrate,
+        forecast_field,
+        np.repeat(launch_s, n_leads * f.size),
+        plan,
+        np.tile(t_h_grid, (n_runs, 1)),
+        run=np.repeat(forecast_run, f.size),
+    )
+    lat = lat.reshape(n_days, n_leads, f.size, nb)
+    lon = lon.reshape(n_days, n_leads, f.size, nb)
+    gaussians = plan.stats.gaussians()  # (L, A), the centre applied
+    stats_b = [s[:, :nb] for s in gaussians]  # (L, nb)
+    band = (plan.zones, alt_b, plan.h1_m, plan.h2_m)
+    p_grid = p_hat(lat, lon, t_h_grid, *(s[:, None] for s in stats_b), *band)
+    day_i, lead_i = np.indices((n_days, n_leads))
+
+    def p_hat_at(x: np.ndarray) -> np.ndarray:
+        """P_hat of every (day, lead) at free lifts x (D, L); trajectories linear in F_L."""
+        j = np.clip(np.searchsorted(f, x, side="right") - 1, 0, f.size - 2)
+        w = ((x - f[j]) / (f[j + 1] - f[j]))[..., None]
+        lat_x = lat[day_i, lead_i, j] * (1.0 - w) + lat[day_i, lead_i, j + 1] * w
+        lon_x = lon[day_i, lead_i, j] * (1.0 - w) + lon[day_i, lead_i, j + 1] * w
+        return p_hat(lat_x, lon_x, plan.t_h_s(x)[..., :nb], *stats_b, *band)
+
+    f_opt, _, f_lo, f_hi = optimize_free_lift(
+        f, p_grid, p_hat_at, plan.p0, plan.reference_free_lift
+    )
+    if fixed_f_opt is not None:
+        f_opt = np.where(np.isfinite(fixed_f_opt), fixed_f_opt, f_opt)
+    t_h_opt = plan.t_h_s(f_opt)  # (D, L, A)
+    flat = (np.repeat(launch_s, n_leads), plan, t_h_opt.reshape(n_runs, -1))
+    lat_pred, lon_pred = fly(integrate, forecast_field, *flat, run=forecast_run)
+    lat_act, lon_act = fly(
+        integrate, analysis_field, *flat, run=np.repeat(np.asarray(analysis_run), n_leads)
+    )
+    shape = t_h_opt.shape
+    lat_pred, lon_pred, lat_act, lon_act = (
+        a.reshape(shape) for a in (lat_pred, lon_pred, lat_act, lon_act)
+    )
+    pg = p_good(lat_pred, lon_pred, t_h_opt, *gaussians, plan.zones)
+    p_opt, h_best = p_hat(
+        lat_pred,
+        lon_pred,
+        t_h_opt,
+        *gaussians,
+        plan.zones,
+        plan.altitude_m,
+        plan.h1_m,
+        plan.h2_m,
+        return_altitude=True,
+    )
+    outcome = zone_outcome(
+        lat_act, lon_act, t_h_opt, plan.altitude_m, plan.h1_m, plan.h2_m, plan.zones
+    )
+    acceptable = p_opt >= plan.p0
+    return {
+        "p_hat": p_grid,
+        "f_opt": f_opt,
+        "p_opt": p_opt,
+        "f_bar_min": np.where(acceptable, f_lo, np.nan),
+        "f_bar_max": np.where(acceptable, f_hi, np.nan),
+        "f_bar_min_at_limit": acceptable & (p_grid[..., 0] >= plan.p0),
+        "f_bar_max_at_limit": acceptable & (p_grid[..., -1] >= plan.p0),
+        "altitude_best": h_best,
+        "lat_pred": lat_pred,
+        "lon_pred": lon_pred,
+        "t_h": t_h_opt,
+        "p_good": pg,
+        "lat_actual": lat_act,
+        "lon_actual": lon_act,
+        "actual_success": outcome,
+    }
+
+
+def first_gap_m(lat: np.ndarray, t_h_s: np.ndarray, altitude_m: np.ndarray, n: int):
+    """First grid altitude below index n where a trajectory has no position although the
+    balloon reaches it (t_h finite): where it left the data; NaN if none. (..., A) -> (...)"""
+    gap = np.isnan(lat[..., :n]) & np.isfinite(t_h_s[..., :n])
+    return np.where(gap.any(axis=-1), altitude_m[np.argmax(gap, axis=-1)], np.nan)

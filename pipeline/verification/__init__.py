@@ -1,0 +1,2 @@
+"""Verification of predictions against what happened: radiosonde ascents
+(``sounding``, ``season``)."""
