@@ -73,6 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
                 help="some of analysis,forecast,soundings (default: those [fetch] names)",
             )
             p.add_argument("--dry-run", action="store_true", help="print the plan, change nothing")
+            p.add_argument(
+                "--json", dest="json_plan", action="store_true", help="with --dry-run: as JSON"
+            )
             p.add_argument("--jobs", type=int, default=4, help="parallel downloads (default 4)")
         if name == "nightly":
             p.add_argument("--fetch", action="store_true", help="fetch the usable runs first")
@@ -112,7 +115,7 @@ def dispatch(args: argparse.Namespace, rep: Reporter) -> list[Path]:
     cfg = cfg.with_scheduler(getattr(args, "scheduler", None))
     module = load_stage(args.command)
     options = {}
-    for key in ("day", "sounding", "wind", "lead", "what", "dry_run", "jobs", "fetch"):
+    for key in ("day", "sounding", "wind", "lead", "what", "dry_run", "json_plan", "jobs", "fetch"):
         if getattr(args, key, None) is not None:
             options[key] = getattr(args, key)
     return module.run(cfg, rep, **options)

@@ -186,8 +186,8 @@ class Decision:
 class Fetch:
     """Public archives that `fetch` reads (DESIGN 4.5); URLs may name a mirror or a test server."""
 
-    analysis: Literal["cds", "arco", "none"] = "cds"
-    forecast: Literal["gfs", "ecmwf-open", "none"] = "gfs"
+    analysis: Literal["cds", "arco", "ncei", "none"] = "cds"
+    forecast: Literal["gfs", "ecmwf-open", "ncei", "none"] = "gfs"
     soundings: Literal["igra2", "wyoming", "none"] = "none"
     station: str = ""
     """Radiosonde station for soundings (IGRA2 id such as "ITM00016560", or WMO number)."""
@@ -199,6 +199,10 @@ class Fetch:
     ecmwf_url: str = "https://data.ecmwf.int/forecasts"
     arco_url: str = "gs://gcp-public-data-arco-era5/ar/full_37-1h-0p25deg-chunk-1.zarr-v3"
     cds_url: str = "https://cds.climate.copernicus.eu/api"
+    ncei_url: str = "https://www.ncei.noaa.gov/thredds"
+    """NCEI's THREDDS base (DESIGN 4.6): NCSS answers GFS 0.5 deg forecasts and analyses."""
+    ncei_accept: Literal["netcdf4", "netcdf"] = "netcdf4"
+    """The format NCSS is asked for (netCDF-4, or netCDF-3 where a server lacks it)."""
     igra2_url: str = "https://www1.ncdc.noaa.gov/pub/data/igra"
     """IGRA v2 root (siphon's): station files at data/data-por/<id>-data.txt.zip."""
     wyoming_url: str = "https://weather.uwyo.edu/wsgi"

@@ -23,7 +23,7 @@ from pipeline.config import load_config
 from pipeline.coverage import forecast_inits_s
 from pipeline.errors import ConfigError, DataError
 from pipeline.fetch import command, ecmwf_open, era5, gfs
-from pipeline.fetch.cds import cds_request
+from pipeline.fetch.cds import cds_requests
 from pipeline.fetch.needs import needs_of
 from pipeline.report import Reporter
 from tests.conftest import ROOT, _toml_value
@@ -327,7 +327,7 @@ def test_cds_request_and_missing_key(tmp_path, monkeypatch, capsys):
         )
     )
     (req,) = command.plan_all(cfg, needs_of(cfg, dt.date(2025, 2, 1)), ("analysis",))["cds"]
-    body = cds_request(req)
+    (body,) = cds_requests(req)
     assert body["day"] == ["01"] and body["month"] == ["02"] and body["year"] == ["2025"]
     assert body["time"] == [f"{h:02d}:00" for h in range(0, 9)]  # 06 UTC - 6 h .. end of ascent
     assert body["area"] == [43.93, 5.7, 35.93, 13.7]

@@ -14,11 +14,18 @@ import xarray as xr
 from pipeline.constants import G0_M_S2
 from pipeline.errors import DataError
 from pipeline.fetch.download import Downloader
+from pipeline.fetch.era5 import LATENCY_S as ERA5_LATENCY_S
 from pipeline.fetch.era5 import LICENCE, canonical_axes, day_requests, write_day
 from pipeline.fetch.grib import provenance
 from pipeline.fetch.needs import Needs, Request
 
 NAME = "arco"
+KIND = "analysis"
+UNIT = "chunks"
+"""What --dry-run counts."""
+NEEDS_KEY = False
+LATENCY_S = ERA5_LATENCY_S
+
 VARIABLES = ("u_component_of_wind", "v_component_of_wind", "temperature", "geopotential")
 CHUNK_BYTES = 1 * 37 * 721 * 1440 * 4
 """One chunk of the store, uncompressed [bytes] (what a read of any point costs)."""

@@ -13,14 +13,22 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from pipeline.errors import ConfigError, DataError
 from pipeline.fetch.download import Downloader
+from pipeline.fetch.era5 import LATENCY_S as ERA5_LATENCY_S
 from pipeline.fetch.era5 import LICENCE, canonical_axes, day_requests, write_day
 from pipeline.fetch.grib import NETCDF_LOCK, provenance
 from pipeline.fetch.needs import Needs, Request
 
 NAME = "cds"
+KIND = "analysis"
+UNIT = "requests"
+"""What --dry-run counts."""
+NEEDS_KEY = True
+LATENCY_S = ERA5_LATENCY_S
+
 DATASET = "reanalysis-era5-pressure-levels"
 VARIABLES = ("u_component_of_wind", "v_component_of_wind", "temperature", "geopotential")
 POINT_BYTES = 2
@@ -43,26 +51,31 @@ def plan(needs: Needs, settings) -> list[Request]:
     )
 
 
-def cds_request(request: Request) -> dict:
-    """The CDS API request of ``request``: its dates and hours, levels, area [N, W, S, E]."""
+def cds_requests(request: Request) -> list[dict]:
+    """The CDS API requests of ``request``, one per month its times touch (the API's
+    year/month/day lists are a product, so a day across a month boundary is two requests):
+    dates, hours, levels, area [N, W, S, E]."""
     times = np.array(request.times_s) * 1e9
     when = times.astype("int64").astype("datetime64[ns]").astype("datetime64[s]").astype(object)
-    dates = sorted({t.date() for t in when})
-    if len(dates) > 1 and len({t.month for t in when}) > 1:
-        raise DataError(f"{request.dest}: a launch window across months is not one CDS request")
     r = request.region
-    return {
-        "product_type": ["reanalysis"],
-        "variable": list(request.variables),
-        "year": [f"{dates[0].year}"],
-        "month": [f"{dates[0].month:02d}"],
-        "day": [f"{d.day:02d}" for d in dates],
-        "time": sorted({f"{t.hour:02d}:00" for t in when}),
-        "pressure_level": [f"{p:g}" for p in request.levels_hpa],
-        "data_format": "netcdf",
-        "download_format": "unarchived",
-        "area": [r.lat_max, r.lon_min, r.lat_min, r.lon_max],
-    }
+    out = []
+    for year, month in sorted({(t.year, t.month) for t in when}):
+        part = [t for t in when if (t.year, t.month) == (year, month)]
+        out.append(
+            {
+                "product_type": ["reanalysis"],
+                "variable": list(request.variables),
+                "year": [f"{year}"],
+                "month": [f"{month:02d}"],
+                "day": sorted({f"{t.day:02d}" for t in part}),
+                "time": sorted({f"{t.hour:02d}:00" for t in part}),
+                "pressure_level": [f"{p:g}" for p in request.levels_hpa],
+                "data_format": "netcdf",
+                "download_format": "unarchived",
+                "area": [r.lat_max, r.lon_min, r.lat_min, r.lon_max],
+            }
+        )
+    return out
 
 
 def key_location(home: Path | None = None) -> str | None:
@@ -94,16 +107,21 @@ def fetch(request: Request, dl: Downloader) -> None:
         raise DataError("cds: needs cdsapi: pip install 'balloon-pipeline[fetch]'") from None
     url = request.urls[0].removesuffix("/" + DATASET)
     client = cdsapi.Client(url=url if "CDSAPI_URL" not in os.environ else None, quiet=True)
+    times = (np.array(request.times_s) * 1e9).astype("int64").astype("datetime64[ns]")
+    parts = []
     with tempfile.TemporaryDirectory(prefix="balloon-cds-") as folder:
-        tmp = Path(folder) / "download.nc"
-        try:
-            client.retrieve(DATASET, cds_request(request), str(tmp))
-        except Exception as err:  # cdsapi raises requests' and its own types
-            raise DataError(f"cds: {DATASET}: {type(err).__name__}: {err}") from None
-        times = (np.array(request.times_s) * 1e9).astype("int64").astype("datetime64[ns]")
-        with NETCDF_LOCK:
-            _, ds = open_one(tmp, "analysis")
-            ds = canonical_axes(ds.sel(time=times).load())
+        for k, body in enumerate(cds_requests(request)):
+            tmp = Path(folder) / f"download{k}.nc"
+            try:
+                client.retrieve(DATASET, body, str(tmp))
+            except Exception as err:  # cdsapi raises requests' and its own types
+                raise DataError(f"cds: {DATASET}: {type(err).__name__}: {err}") from None
+            with NETCDF_LOCK:
+                _, part = open_one(tmp, "analysis")
+                parts.append(part.sel(time=times[np.isin(times, part["time"].values)]).load())
+        ds = canonical_axes(xr.concat(parts, dim="time") if len(parts) > 1 else parts[0])
+        if ds.sizes["time"] != times.size:
+            raise DataError(f"cds: {DATASET}: the delivery lacks some of the hours {times}")
         write_day(ds, request, provenance(request.urls[0], LICENCE) | {"cds_dataset": DATASET})
         if dl.progress is not None:
             dl.progress.add(request.estimated_bytes)

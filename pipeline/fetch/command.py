@@ -1,8 +1,12 @@
-"""The `fetch` command (DESIGN 4.5): plan what the config's days need, say it (--dry-run),
-or download what is missing with bounded parallelism, and record it in manifest.json.
+"""The `fetch` command (DESIGN 4.5, 4.6): plan what the config's days need, say it
+(--dry-run, as text or --json), or download what is missing with bounded parallelism, and
+record it in manifest.json.
 
-Idempotent: a file that exists is complete (every file is written atomically), so it is not
-fetched again; temporary files a killed fetch left beside the outputs are removed first.
+Idempotent: every file is written atomically and records what it holds
+(:mod:`.holdings`); a present file that covers the need is not fetched again, one that
+holds less is completed; temporary files a killed fetch left beside the outputs are
+removed first. What belongs to a source (its kind, counting unit, key, latency, gaps) is
+declared by its module.
 """
 
 from __future__ import annotations
@@ -10,12 +14,14 @@ from __future__ import annotations
 import concurrent.futures as cf
 import datetime as dt
 import importlib
+import json
 import time
 from pathlib import Path
 
 from pipeline.coverage import iso
 from pipeline.errors import ConfigError, DataError, InputError
-from pipeline.fetch.download import Downloader
+from pipeline.fetch.download import Downloader, NotFound
+from pipeline.fetch.holdings import still_needed
 from pipeline.fetch.needs import Needs, Request, needs_of
 from pipeline.io.atomic import remove_temporaries
 from pipeline.io.manifest import update_manifest
@@ -26,7 +32,12 @@ SOURCES = {
     "ecmwf-open": "pipeline.fetch.ecmwf_open",
     "arco": "pipeline.fetch.arco",
     "cds": "pipeline.fetch.cds",
+    "ncei": "pipeline.fetch.ncei",
+    "ncei-analysis": "pipeline.fetch.ncei_analysis",
 }
+"""Source name -> its module (``plan``, ``fetch`` and the facts KIND, UNIT, NEEDS_KEY...)."""
+BY_SETTING = {("analysis", "ncei"): "ncei-analysis"}
+"""([fetch] key, value) -> source, where the value names a server rather than one source."""
 WHAT = ("analysis", "forecast", "soundings")
 
 
@@ -34,25 +45,38 @@ def source_module(name: str):
     return importlib.import_module(SOURCES[name])
 
 
+def source_of(kind: str, setting: str) -> str:
+    """The source that ``[fetch] <kind> = setting`` names."""
+    return BY_SETTING.get((kind, setting), setting)
+
+
 def plan_all(cfg, needs: Needs, what) -> dict[str, list[Request]]:
     """Source name -> its Requests for ``what`` (no network; ConfigError/DataError for a
     top level too low or a day outside the archive's span, before any download)."""
     plans = {}
     for kind in ("analysis", "forecast"):
-        name = getattr(cfg.fetch, kind)
-        if kind in what and name != "none":
+        setting = getattr(cfg.fetch, kind)
+        if kind in what and setting != "none":
+            name = source_of(kind, setting)
             plans[name] = source_module(name).plan(needs, cfg.fetch)
     return plans
 
 
+def still_to_fetch(plans: dict[str, list[Request]]) -> dict[str, list[Request]]:
+    """Per source what its present files lack (their holdings checked, not trusted)."""
+    out = {}
+    for name, reqs in plans.items():
+        partial = getattr(source_module(name), "PARTIAL", False)
+        out[name] = [t for r in reqs if (t := still_needed(r, partial)) is not None]
+    return out
+
+
 def available_at(request: Request, cfg) -> float:
     """When ``request``'s data exist [s since 1970]: a forecast run dissemination_delay_h
-    after its init, an analysis day ERA5's latency after its last hour."""
-    from pipeline.fetch.era5 import LATENCY_S
-
+    after its init, an analysis day its source's latency after its last hour."""
     if request.kind == "forecast":
         return request.times_s[0] + cfg.fetch.dissemination_delay_h * 3600.0
-    return max(request.times_s) + LATENCY_S
+    return max(request.times_s) + source_module(request.source).LATENCY_S
 
 
 def usable_now(requests: list[Request], cfg, now_s: float) -> tuple[list[Request], int]:
@@ -71,35 +95,45 @@ def check_published(plans: dict[str, list[Request]], cfg, now_s: float) -> None:
                 what = f"run {iso(first.times_s[0])}"
                 why = f"a run is usable {cfg.fetch.dissemination_delay_h:g} h after its init"
             else:
-                what, why = f"analysis {iso(max(first.times_s))}", "ERA5 is about 5 days behind"
+                days = source_module(name).LATENCY_S / 86_400.0
+                what, why = f"analysis {iso(max(first.times_s))}", f"{name} is {days:g} days behind"
             raise DataError(
                 f"{name}: {what} is not in the archive yet (from {iso(available_at(first, cfg))}"
                 f": {why}); `nightly --fetch` takes what exists"
             )
 
 
-def plan_text(plans: dict[str, list[Request]], needs: Needs, skipped_future: int = 0) -> str:
-    """The --dry-run table: per source files, messages (or chunks), bytes, what is present."""
+def plan_text(
+    plans: dict[str, list[Request]],
+    todo: dict[str, list[Request]],
+    needs: Needs,
+    skipped_future: int = 0,
+) -> str:
+    """The --dry-run table: per source files, messages (or chunks, requests), bytes, what is
+    present."""
     lines = [
         f"fetch plan: {needs.launch_s.size} launch days, leads {list(needs.leads_h)} h, "
         f"flight {needs.flight_s / 3600:.2f} h, region lat {needs.region.lat_min:g}.."
         f"{needs.region.lat_max:g} lon {needs.region.lon_min:g}..{needs.region.lon_max:g}"
     ]
     for name, reqs in plans.items():
-        todo = [r for r in reqs if not r.dest.exists()]
-        unit = "chunks" if name == "arco" else ("requests" if name == "cds" else "messages")
-        per = todo[0] if todo else (reqs[0] if reqs else None)
+        unit = source_module(name).UNIT
+        missing = todo[name]
+        whole = {r.dest for r in missing if not r.merge}
+        per = missing[0] if missing else (reqs[0] if reqs else None)
         levels = (
             f"{len(per.levels_hpa)} levels {per.levels_hpa[0]:g}-{per.levels_hpa[-1]:g} hPa"
             if per
             else ""
         )
+        completed = len(missing) - len(whole)
         lines.append(
-            f"  {name}: {len(reqs)} files ({len(reqs) - len(todo)} present, {len(todo)} to fetch), "
-            f"{sum(r.messages for r in todo)} {unit}, about "
-            f"{_size(sum(r.estimated_bytes for r in todo))}; {levels}"
+            f"  {name}: {len(reqs)} files ({len(reqs) - len(missing)} present, "
+            f"{len(whole)} to fetch{f', {completed} to complete' if completed else ''}), "
+            f"{sum(r.messages for r in missing)} {unit}, about "
+            f"{_size(sum(r.estimated_bytes for r in missing))}; {levels}"
         )
-        present = sorted({iso(r.times_s[0])[:10] for r in reqs if r.dest.exists()})
+        present = sorted({iso(r.times_s[0])[:10] for r in reqs if r.dest not in whole})
         if present:
             lines.append(
                 f"    present: {', '.join(present[:8])}{' ...' if len(present) > 8 else ''}"
@@ -111,6 +145,30 @@ def plan_text(plans: dict[str, list[Request]], needs: Needs, skipped_future: int
     return "\n".join(lines)
 
 
+def plan_json(plans: dict[str, list[Request]], todo: dict[str, list[Request]]) -> str:
+    """The --dry-run --json object (DESIGN 4.6): per source what is still to fetch."""
+    sources = []
+    for name, reqs in plans.items():
+        module = source_module(name)
+        missing = todo[name]
+        days = [iso(r.times_s[0] if r.kind == "forecast" else min(r.times_s))[:10] for r in reqs]
+        sources.append(
+            {
+                "source": name,
+                "kind": module.KIND,
+                "requests": sum(r.messages for r in missing),
+                "files": len(missing),
+                "files_planned": len(reqs),
+                "estimated_bytes": int(sum(r.estimated_bytes for r in missing)),
+                "first_day": min(days) if days else None,
+                "last_day": max(days) if days else None,
+                "needs_key": bool(module.NEEDS_KEY),
+            }
+        )
+    total = sum(s["estimated_bytes"] for s in sources)
+    return json.dumps({"sources": sources, "total_bytes": total}, indent=2)
+
+
 def _size(n: float) -> str:
     for unit, k in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
         if n >= k:
@@ -119,24 +177,35 @@ def _size(n: float) -> str:
 
 
 def download(requests: list[Request], rep, jobs: int):
-    """Fetch ``requests`` with at most ``jobs`` at once; the first error stops the rest."""
+    """Fetch ``requests`` with at most ``jobs`` at once; the first error stops the rest, but
+    a file a source's archive lacks (``GAPS``) is listed: (written, gaps {file: why}, dl)."""
     progress = ByteProgress(rep, sum(r.estimated_bytes for r in requests), "fetch")
     dl = Downloader(progress=progress)
     done: list[Path] = []
+    gaps: dict[str, str] = {}
     with cf.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
         futures = {pool.submit(source_module(r.source).fetch, r, dl): r for r in requests}
         try:
             for fut in cf.as_completed(futures):
-                fut.result()
-                done.append(futures[fut].dest)
-                rep.detail(f"wrote {futures[fut].dest}")
+                req = futures[fut]
+                try:
+                    fut.result()
+                except NotFound as err:
+                    if not getattr(source_module(req.source), "GAPS", False):
+                        raise
+                    gaps[str(req.dest)] = str(err)
+                    continue
+                done.append(req.dest)
+                rep.detail(f"wrote {req.dest}")
         except BaseException:
             for f in futures:
                 f.cancel()
             raise
         finally:
             progress.close()
-    return done, dl
+    if gaps and not done:
+        raise DataError(f"{len(gaps)} files, none in the archive: {next(iter(gaps.values()))}")
+    return done, gaps, dl
 
 
 def _soundings(cfg, rep, day, dry_run, jobs) -> tuple[list[Path], int]:
@@ -160,6 +229,7 @@ def run(
     what: tuple[str, ...] | None = None,
     day: dt.date | None = None,
     dry_run: bool = False,
+    json_plan: bool = False,
     jobs: int = 4,
     now: dt.datetime | None = None,
     with_config_days: bool = False,
@@ -181,10 +251,10 @@ def run(
         )
     needs = needs_of(cfg, day, with_config_days=with_config_days)
     plans = plan_all(cfg, needs, what)
-    if "cds" in plans and not dry_run:
-        from pipeline.fetch.cds import check_key
-
-        check_key()
+    if not dry_run:
+        for name in plans:
+            if source_module(name).NEEDS_KEY:
+                source_module(name).check_key()
     skipped = 0
     if now is None and not dry_run:
         check_published(plans, cfg, time.time())
@@ -193,16 +263,21 @@ def run(
         for name in plans:
             plans[name], n = usable_now(plans[name], cfg, now_s)
             skipped += n
-    text = plan_text(plans, needs, skipped)
+    remaining = still_to_fetch(plans)
     if dry_run:
-        rep.result(text)
-        if "soundings" in what:
+        rep.result(plan_json(plans, remaining) if json_plan else plan_text(plans, remaining, needs, skipped))
+        if "soundings" in what and not json_plan:
             _soundings(cfg, rep, day, True, jobs)
         return []
-    rep.info(text)
-    todo = [r for reqs in plans.values() for r in reqs if not r.dest.exists()]
+    rep.info(plan_text(plans, remaining, needs, skipped))
+    todo = [r for reqs in remaining.values() for r in reqs]
     remove_temporaries([r.dest for reqs in plans.values() for r in reqs], rep)
-    written, dl = download(todo, rep, jobs) if todo else ([], None)
+    written, gaps, dl = download(todo, rep, jobs) if todo else ([], {}, None)
+    if gaps:
+        rep.warn(
+            f"fetch: {len(gaps)} files not in the archive (their days are skipped by the "
+            f"stages): {'; '.join(list(gaps.values())[:3])}{' ...' if len(gaps) > 3 else ''}"
+        )
     read = 0 if dl is None else dl.bytes_read
     if "soundings" in what:
         sounding_files, sounding_bytes = _soundings(cfg, rep, day, False, jobs)
@@ -216,7 +291,10 @@ def run(
             "sources": {
                 name: {
                     "files": len(reqs),
-                    "fetched": sum(1 for r in todo if r.source == name),
+                    "fetched": sum(1 for r in todo if r.source == name) - sum(
+                        1 for r in todo if r.source == name and str(r.dest) in gaps
+                    ),
+                    "not_in_archive": sorted(str(r.dest) for r in todo if str(r.dest) in gaps),
                     "url": reqs[0].urls[0].rsplit("/", 1)[0] if reqs else "",
                 }
                 for name, reqs in plans.items()

@@ -18,6 +18,11 @@ from pipeline.fetch.grib import fetch_run, parse_index, provenance
 from pipeline.fetch.needs import Needs, Request, check_span, destination, stamp
 
 NAME = "ecmwf-open"
+KIND = "forecast"
+UNIT = "messages"
+"""What --dry-run counts."""
+NEEDS_KEY = False
+
 LICENCE = "ECMWF open data, CC-BY-4.0 (https://apps.ecmwf.int/datasets/licences/general/)"
 FIRST_DAY = dt.date(2024, 2, 1)
 INIT_HOURS_UTC = (0, 12)

@@ -54,9 +54,12 @@ def day_requests(
 
 
 def write_day(ds: xr.Dataset, request: Request, attrs: dict) -> None:
-    """A canonical analysis of ``request``'s times and levels into ``request.dest``."""
+    """A canonical analysis of ``request``'s times and levels into ``request.dest``, with
+    the holdings attributes (``attrs`` may carry them already, for a merged file)."""
     from pipeline.fetch.grib import NETCDF_LOCK
+    from pipeline.fetch.holdings import holdings_attrs
 
+    attrs = holdings_attrs(request) | attrs
     with NETCDF_LOCK:
         write_era5_analysis(ds, request.dest, naming="new", pack=False, attrs=attrs)
 

@@ -19,6 +19,11 @@ from pipeline.fetch.grib import fetch_run, parse_idx, provenance
 from pipeline.fetch.needs import Needs, Request, check_span, destination, stamp
 
 NAME = "gfs"
+KIND = "forecast"
+UNIT = "messages"
+"""What --dry-run counts."""
+NEEDS_KEY = False
+
 LICENCE = "NOAA open data: public domain (U.S. Government work), no restrictions"
 FIRST_DAY = dt.date(2021, 1, 1)
 INIT_HOURS_UTC = (0, 6, 12, 18)

@@ -15,6 +15,7 @@ import xarray as xr
 
 from pipeline.errors import DataError
 from pipeline.fetch.download import Downloader
+from pipeline.fetch.holdings import holdings_attrs
 from pipeline.fetch.needs import Region, Request
 from pipeline.io.writers import write_forecast
 
@@ -184,7 +185,7 @@ def fetch_run(
         coords={"init": init, "step": steps, "level": level_pa, "lat": grid[0], "lon": grid[1]},
     )
     with NETCDF_LOCK:
-        write_forecast(ds, request.dest, pack=False, attrs=attrs)
+        write_forecast(ds, request.dest, pack=False, attrs=attrs | holdings_attrs(request))
 
 
 def provenance(url: str, licence: str) -> dict:

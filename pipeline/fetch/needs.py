@@ -177,3 +177,5 @@ class Request:
     """GRIB messages (or zarr chunks) read."""
     estimated_bytes: int
     """Bytes the download costs (known message sizes, or whole chunks) [bytes]."""
+    merge: bool = False
+    """The steps or times are what a present file lacks: join them with its data."""
