@@ -265,7 +265,11 @@ def run(
             skipped += n
     remaining = still_to_fetch(plans)
     if dry_run:
-        rep.result(plan_json(plans, remaining) if json_plan else plan_text(plans, remaining, needs, skipped))
+        rep.result(
+            plan_json(plans, remaining)
+            if json_plan
+            else plan_text(plans, remaining, needs, skipped)
+        )
         if "soundings" in what and not json_plan:
             _soundings(cfg, rep, day, True, jobs)
         return []
@@ -291,9 +295,8 @@ def run(
             "sources": {
                 name: {
                     "files": len(reqs),
-                    "fetched": sum(1 for r in todo if r.source == name) - sum(
-                        1 for r in todo if r.source == name and str(r.dest) in gaps
-                    ),
+                    "fetched": sum(1 for r in todo if r.source == name)
+                    - sum(1 for r in todo if r.source == name and str(r.dest) in gaps),
                     "not_in_archive": sorted(str(r.dest) for r in todo if str(r.dest) in gaps),
                     "url": reqs[0].urls[0].rsplit("/", 1)[0] if reqs else "",
                 }

@@ -58,9 +58,7 @@ class Downloader:
         self.requests = 0
         self._lock = threading.Lock()
 
-    def get(
-        self, url: str, start: int | None = None, end: int | None = None, check=None
-    ) -> bytes:
+    def get(self, url: str, start: int | None = None, end: int | None = None, check=None) -> bytes:
         """The bytes of ``url`` (``start``..``end`` inclusive when given; end None = to EOF);
         ``check(data)`` raises :class:`Unusable` for an answer to retry."""
         headers = {"User-Agent": USER_AGENT}

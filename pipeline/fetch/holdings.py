@@ -128,7 +128,7 @@ def present_dataset(request: Request) -> xr.Dataset | None:
     with NETCDF_LOCK:
         _, ds = open_one(request.dest, request.kind)
         ds = ds[["u", "v", "t", "zg"]].load()
-    return ds.astype(np.float32)
+    return ds.drop_vars([c for c in ds.coords if c not in ds.dims]).astype(np.float32)
 
 
 def merged(held: xr.Dataset | None, new: xr.Dataset, dim: str) -> xr.Dataset:

@@ -81,6 +81,8 @@ TREES = {
 HEADER_BYTES = 12_000
 """netCDF-Java's header, coordinates and attributes in one answer (estimate) [bytes]."""
 CANONICAL = ("u", "v", "t", "zg")
+EPS_DEG = 1e-4
+"""Coordinates compared to the region within this (the answers' are float32) [deg]."""
 
 
 def level_count(day: dt.date) -> int:
@@ -98,11 +100,13 @@ def answer_bytes(day: dt.date, points: int) -> int:
 
 
 def region_points(needs: Needs) -> int:
-    """Grid points of the region on the 0.5 deg grid."""
+    """Points of the 0.5 deg grid inside the region."""
     r = needs.region
-    return (int(np.floor((r.lat_max - r.lat_min) / GRID_DEG)) + 1) * (
-        int(np.floor((r.lon_max - r.lon_min) / GRID_DEG)) + 1
-    )
+
+    def count(lo: float, hi: float) -> int:
+        return int(np.floor(hi / GRID_DEG + 1e-9) - np.ceil(lo / GRID_DEG - 1e-9)) + 1
+
+    return count(r.lat_min, r.lat_max) * count(r.lon_min, r.lon_max)
 
 
 def _when(t_s: float) -> dt.datetime:
@@ -256,7 +260,15 @@ def read_answer(data: bytes, request: Request, where: str) -> dict[str, xr.DataA
     except (ValueError, KeyError, AttributeError) as err:
         raise DataError(f"{where}: not netCDF-Java's grid layout ({err})") from None
     lat, lon = out["u"]["lat"].values, out["u"]["lon"].values
-    if lat.size < 2 or lon.size < 2 or lat[0] > r.lat_min + 1e-6 or lat[-1] < r.lat_max - 1e-6:
+    if lat.size < 2 or lon.size < 2:
+        raise DataError(f"{where}: the answer holds less than 2x2 points of the region {r}")
+    step = max(float(lat[1] - lat[0]), float(lon[1] - lon[0])) + EPS_DEG
+    if (
+        lat[0] > r.lat_min + step
+        or lat[-1] < r.lat_max - step
+        or lon[0] > r.lon_min + step
+        or lon[-1] < r.lon_max - step
+    ):
         raise DataError(f"{where}: the answer does not cover the region {r}")
     return out
 
@@ -265,7 +277,7 @@ def _canonical(da, request, where, name, units) -> xr.DataArray:
     if units not in ("m/s", "m s-1", "K", "gpm", "m"):
         raise DataError(f"{where}: {name} in {units!r}; expected m/s, K or gpm")
     da = da.assign_coords(lon=(da["lon"] + 180.0) % 360.0 - 180.0).sortby("lon").sortby("lat")
-    r, eps = request.region, 1e-6
+    r, eps = request.region, EPS_DEG
     da = da.sel(
         lat=(da["lat"] >= r.lat_min - eps) & (da["lat"] <= r.lat_max + eps),
         lon=(da["lon"] >= r.lon_min - eps) & (da["lon"] <= r.lon_max + eps),
@@ -309,7 +321,9 @@ def fetch(request: Request, dl: Downloader) -> None:
         got = fields["u"]["time"].values.astype("datetime64[s]")
         if valid not in got:
             raise DataError(f"{url.split('?', 1)[0]}: holds {got}, not the step's time {valid}")
-        cubes.append(xr.Dataset({k: v.sel(time=valid).drop_vars("time") for k, v in fields.items()}))
+        cubes.append(
+            xr.Dataset({k: v.sel(time=valid).drop_vars("time") for k, v in fields.items()})
+        )
     init = np.array([int(init_s)], "datetime64[s]").astype("datetime64[ns]")
     steps = (np.array(request.steps_s) * 1e9).astype("int64").astype("timedelta64[ns]")
     ds = xr.concat(cubes, dim="step", join="exact").assign_coords(step=steps)

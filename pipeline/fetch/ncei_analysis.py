@@ -52,9 +52,7 @@ def plan(needs: Needs, settings) -> list[Request]:
             region=needs.region,
             urls=(),
             messages=len(times),
-            estimated_bytes=sum(
-                ncei.answer_bytes(ncei._when(t).date(), points) for t in times
-            ),
+            estimated_bytes=sum(ncei.answer_bytes(ncei._when(t).date(), points) for t in times),
         )
         query = ncei.ncss_query(req, settings.ncei_accept)
         urls = tuple(ncei.candidate_urls(settings.ncei_url, KIND, t, 0.0, query)[0] for t in times)
