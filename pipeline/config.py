@@ -199,6 +199,8 @@ class Fetch:
     ecmwf_url: str = "https://data.ecmwf.int/forecasts"
     arco_url: str = "gs://gcp-public-data-arco-era5/ar/full_37-1h-0p25deg-chunk-1.zarr-v3"
     cds_url: str = "https://cds.climate.copernicus.eu/api"
+    cds_grid_deg: float = 0.25
+    """ERA5 grid asked of the CDS: 0.25 (native), 0.5 or 1.0 [deg] (download 1, 1/4, 1/16)."""
     ncei_url: str = "https://www.ncei.noaa.gov/thredds"
     """NCEI's THREDDS base (DESIGN 4.6): NCSS answers GFS 0.5 deg forecasts and analyses."""
     ncei_accept: Literal["netcdf4", "netcdf"] = "netcdf4"
@@ -538,6 +540,13 @@ def validate(cfg: Config) -> Config:
     )
     fe = cfg.fetch
     require(fe.half_width_deg > 0, w, "fetch.half_width_deg", "> 0", fe.half_width_deg)
+    require(
+        fe.cds_grid_deg in (0.25, 0.5, 1.0),
+        w,
+        "fetch.cds_grid_deg",
+        "0.25, 0.5 or 1.0",
+        fe.cds_grid_deg,
+    )
     require(
         fe.gfs_resolution_deg in (0.25, 0.5, 1.0),
         w,

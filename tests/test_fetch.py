@@ -477,3 +477,27 @@ def test_cds_delivery_is_cropped_to_the_rules_hours(tmp_path, monkeypatch):
         in xr.open_dataset(tmp_path / "data" / "analysis_era5_20250112.nc").attrs["license"]
     )
     np.testing.assert_allclose(got["u"].values, want["u"].values, atol=2e-3)
+
+
+def test_cds_requests_split_at_a_month_boundary(tmp_path):
+    """A launch at 03 UTC on 1 February with a 6-h sounding lead needs 31 January 21 UTC: two
+    CDS requests (the API's year/month/day lists are a product), on the grid asked for."""
+    cfg = load_config(
+        tiny_config(
+            tmp_path / "c.toml",
+            schedule=DAYS | {"launch_hour_utc": 3},
+            fetch={"analysis": "cds", "forecast": "none", "cds_grid_deg": 0.5},
+            data={
+                "analysis": str(tmp_path / "d/analysis_*.nc"),
+                "forecast": str(tmp_path / "d/forecast_*.nc"),
+                "synthetic": False,
+            },
+        )
+    )
+    (req,) = command.plan_all(cfg, needs_of(cfg, dt.date(2025, 2, 1)), ("analysis",))["cds"]
+    jan, feb = cds_requests(req)
+    assert (jan["month"], jan["day"], jan["time"]) == (["01"], ["31"], ["21:00", "22:00", "23:00"])
+    assert (feb["month"], feb["day"], feb["time"][0]) == (["02"], ["01"], "00:00")
+    assert jan["grid"] == [0.5, 0.5] and feb["area"] == jan["area"]
+    # 17 x 17 points at 0.5 deg instead of 33 x 33
+    assert req.estimated_bytes == len(req.times_s) * len(req.levels_hpa) * 4 * 17 * 17 * 2

@@ -8,6 +8,7 @@ readers and is written with provenance in ERA5 conventions. The key lives in
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import tempfile
 from pathlib import Path
@@ -36,12 +37,13 @@ POINT_BYTES = 2
 
 
 def plan(needs: Needs, settings) -> list[Request]:
-    """One Request per launch day, area-cropped at 0.25 degrees."""
-    r = needs.region
-    points = (round((r.lat_max - r.lat_min) / 0.25) + 1) * (
-        round((r.lon_max - r.lon_min) / 0.25) + 1
+    """One Request per launch day, area-cropped on ``[fetch] cds_grid_deg`` (the CDS
+    interpolates from ERA5's native 0.25 degrees when asked for a coarser grid)."""
+    r, grid = needs.region, settings.cds_grid_deg
+    points = (round((r.lat_max - r.lat_min) / grid) + 1) * (
+        round((r.lon_max - r.lon_min) / grid) + 1
     )
-    return day_requests(
+    reqs = day_requests(
         needs,
         NAME,
         VARIABLES,
@@ -49,6 +51,7 @@ def plan(needs: Needs, settings) -> list[Request]:
         bytes_of=lambda n_t, n_l: n_t * n_l * len(VARIABLES) * points * POINT_BYTES,
         messages_of=lambda n_t, n_l: 1,
     )
+    return [dataclasses.replace(q, grid_deg=grid) for q in reqs]
 
 
 def cds_requests(request: Request) -> list[dict]:
@@ -74,6 +77,7 @@ def cds_requests(request: Request) -> list[dict]:
                 "download_format": "unarchived",
                 "area": [r.lat_max, r.lon_min, r.lat_min, r.lon_max],
             }
+            | ({} if request.grid_deg in (None, 0.25) else {"grid": [request.grid_deg] * 2})
         )
     return out
 

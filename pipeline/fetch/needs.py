@@ -177,5 +177,7 @@ class Request:
     """GRIB messages (or zarr chunks) read."""
     estimated_bytes: int
     """Bytes the download costs (known message sizes, or whole chunks) [bytes]."""
+    grid_deg: float | None = None
+    """The grid a regridding server (the CDS) is asked for [deg]; None: the source's own."""
     merge: bool = False
     """The steps or times are what a present file lacks: join them with its data."""
