@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import datetime as dt
 import json
 import re
 import threading
@@ -337,3 +338,29 @@ def test_fetch_without_what_fetches_what_the_config_names(tmp_path, server, caps
     entry = _manifest(tmp_path)
     assert entry["sources"] == {} and entry["soundings"]["fetched"] == 2
     assert entry["bytes_downloaded"] == sum(len(b.encode()) for b in WYOMING.values())
+
+
+def test_a_day_without_an_ascent_is_asked_again_after_a_day(tmp_path, server):
+    """2005-01-03 has no ascent within the tolerance: the manifest remembers the miss with
+    the time it was asked; the next run does not ask for it; a day later it does."""
+    from pipeline.io.atomic import write_json_atomic
+
+    cfg = _cfg(tmp_path, server, "igra2", IGRA_ID, output={"dir": str(tmp_path / "out")})
+    fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=False, jobs=1)
+    miss = _manifest(tmp_path)["soundings"]["missing"]["2005-01-03"]
+    assert miss["why"] == "no ascent within 3 h of the launch"
+    asked = dt.datetime.fromisoformat(miss["asked_utc"])
+    assert abs((dt.datetime.now(dt.UTC) - asked).total_seconds()) < 60
+    _Handler.requests.clear()
+    rep = _rep()
+    assert fetch_soundings.run(cfg, rep, days=DAYS, dry_run=False, jobs=1) == []
+    assert _Handler.requests == []
+    assert "1 days found without an ascent less than 24 h ago" in rep.stream.getvalue()
+    path = tmp_path / "out" / "manifest.json"
+    manifest = json.loads(path.read_text())
+    day_before = (asked - dt.timedelta(hours=25)).isoformat()
+    manifest["stages"]["fetch"]["soundings"]["missing"]["2005-01-03"]["asked_utc"] = day_before
+    write_json_atomic(path, manifest)
+    assert fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=False, jobs=1) == []
+    assert _Handler.requests == [f"/igra/data/data-por/{IGRA_ID}-data.txt.zip"]
+    assert _manifest(tmp_path)["soundings"]["missing"]["2005-01-03"]["asked_utc"] > day_before

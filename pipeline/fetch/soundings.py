@@ -45,7 +45,7 @@ from pipeline.errors import ConfigError, DataError, InputError
 from pipeline.fetch.download import Downloader, NotFound
 from pipeline.io.atomic import remove_temporaries, write_netcdf_atomic
 from pipeline.io.conventions import ZERO_CELSIUS_K
-from pipeline.io.manifest import update_manifest
+from pipeline.io.manifest import read_manifest, update_manifest
 from pipeline.io.soundings import Sounding, read_igra2, sounding_dataset, wind_components
 from pipeline.io.soundings.core import build, with_wind_track
 
@@ -64,6 +64,9 @@ SYNOPTIC_STEP_H = 6
 """Wyoming ascents are asked for at the synoptic hours 00, 06, 12, 18 UTC. [h]"""
 RELEASE_BEFORE_NOMINAL = np.timedelta64(90, "m")
 """A sonde is released up to this long before its nominal (synoptic) hour."""
+MISS_RETRY_S = 86_400.0
+"""A day found without an ascent is asked again this long after it was asked [s] (late
+ascents reach the archives; asking on every run would not bring them sooner)."""
 
 
 # ----------------------------------------------------------------------------- plan
@@ -273,6 +276,22 @@ def request_plan(cfg, station: str, todo) -> str:
     )
 
 
+def recent_misses(cfg, source: str, station: str, now_s: float) -> dict[str, dict]:
+    """The days the manifest remembers without an ascent of this source and station, asked
+    less than MISS_RETRY_S before ``now_s``: {day: {"why", "asked_utc"}}."""
+    record = read_manifest(cfg.out_dir)["stages"].get("fetch", {}).get("soundings", {})
+    if (record.get("source"), record.get("station")) != (source, station):
+        return {}
+    out = {}
+    for day, miss in record.get("missing", {}).items():
+        if not isinstance(miss, dict) or "asked_utc" not in miss:
+            continue
+        asked_s = dt.datetime.fromisoformat(miss["asked_utc"]).timestamp()
+        if now_s - asked_s < MISS_RETRY_S:
+            out[day] = miss
+    return out
+
+
 def run(
     cfg,
     rep,
@@ -307,12 +326,22 @@ def run(
     folder, _ = sounding_folder(cfg)
     launches = launch_times(cfg, days)
     tolerance = np.timedelta64(int(round(cfg.fetch.sounding_tolerance_h * 3600)), "s")
-    todo = [t for t in launches if not target_path(folder, station, t).is_file()]
-    present = len(launches) - len(todo)
+    now = dt.datetime.now(dt.UTC).replace(microsecond=0)
+    recent = recent_misses(cfg, source, station, now.timestamp())
+    absent = [t for t in launches if not target_path(folder, station, t).is_file()]
+    todo = [t for t in absent if np.datetime_as_string(t, unit="D") not in recent]
+    present = len(launches) - len(absent)
+    waiting = len(absent) - len(todo)
     (rep.result if dry_run else rep.info)(
         f"fetch soundings ({source}, station {station}): {len(launches)} days, {present} "
         f"present, {len(todo)} to fetch: {request_plan(cfg, station, todo) if todo else 'nothing'}"
         f"; tolerance {cfg.fetch.sounding_tolerance_h:g} h; into {folder}"
+        + (
+            f"; {waiting} days found without an ascent less than "
+            f"{MISS_RETRY_S / 3600:g} h ago, asked again after that"
+            if waiting
+            else ""
+        )
     )
     if dry_run or not todo:
         return []
@@ -357,13 +386,14 @@ def run(
             + ", ".join(f"{d} ({r})" for d, r in list(missing.items())[:10])
             + (" ..." if len(missing) > 10 else "")
         )
+    asked = now.isoformat()
     record = {
         "source": source,
         "station": station,
         "url": service_url(cfg, source),
         "days": len(launches),
         "fetched": len(written),
-        "missing": missing,
+        "missing": recent | {d: {"why": why, "asked_utc": asked} for d, why in missing.items()},
         "timing_s": round(time.monotonic() - t_start, 3),
     }
     update_manifest(cfg, "fetch", extra={"soundings": record})
