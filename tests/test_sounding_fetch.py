@@ -7,8 +7,8 @@ recorded responses show)."""
 from __future__ import annotations
 
 import dataclasses
-import io
 import datetime as dt
+import io
 import json
 import re
 import threading
