@@ -103,12 +103,12 @@ class Archive:
         lon_out = one["lon"].values % 360.0 if kind == "forecast" else one["lon"].values
         order = np.argsort(lon_out)
         netcdf4 = query["accept"][0] == "netcdf4" and not (kind == "forecast" and step_h % 6)
-        fmt = "NETCDF4" if netcdf4 else "NETCDF3_64BIT_OFFSET"
         import netCDF4
 
         with NETCDF_LOCK, tempfile.TemporaryDirectory() as folder:
             path = Path(folder) / "answer.nc"
-            with netCDF4.Dataset(path, "w", format=fmt) as nc:
+            fmt = "NETCDF4" if netcdf4 else "NETCDF3_64BIT_OFFSET"
+            with netCDF4.Dataset(path, "w", format=fmt) as nc:  # type: ignore[arg-type]
                 nc.Conventions = "CF-1.6"
                 nc.setncattr("History", "Translated to CF-1.0 Conventions by Netcdf-Java CDM")
                 units = f"Hour since {str(ref)[:19]}Z"
@@ -146,7 +146,23 @@ class Archive:
             return path.read_bytes()
 
 
+class NcssServer(http.server.ThreadingHTTPServer):
+    """The server, with the archive it serves, a log of (path, query) and the faults."""
+
+    def __init__(self, archive: Archive, delay_s: float):
+        super().__init__(("127.0.0.1", 0), NcssHandler)
+        self.archive, self.delay_s = archive, delay_s
+        self.lock = threading.Lock()
+        self.log: list[tuple[str, str]] = []
+        self.faults: dict[str, list[str]] = {}
+
+    def handle_error(self, request, client_address):
+        """A client killed mid-transfer is part of the tests."""
+
+
 class NcssHandler(http.server.BaseHTTPRequestHandler):
+    server: NcssServer
+
     server_version = "TestThredds/5"
 
     def log_message(self, *args):
@@ -203,10 +219,7 @@ class NcssHandler(http.server.BaseHTTPRequestHandler):
 @contextlib.contextmanager
 def serve_ncss(archive: Archive, delay_s: float = 0.0):
     """The NCSS server of ``archive`` on 127.0.0.1 (free port); yields (server, THREDDS base)."""
-    srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), NcssHandler)
-    srv.handle_error = lambda *a: None
-    srv.archive, srv.delay_s = archive, delay_s
-    srv.lock, srv.log, srv.faults = threading.Lock(), [], {}
+    srv = NcssServer(archive, delay_s)
     thread = threading.Thread(target=srv.serve_forever, daemon=True)
     thread.start()
     try:

@@ -240,8 +240,8 @@ def read_answer(data: bytes, request: Request, where: str) -> dict[str, xr.DataA
                     c = nc.variables[dim]
                     vals = np.asarray(c[:], dtype=float)
                     if axis == "time":
-                        per, ref = _since(c.units)
-                        vals = ref + (vals * per).round().astype("timedelta64[s]")
+                        per, since = _since(c.units)
+                        vals = since + (vals * per).round().astype("timedelta64[s]")
                     elif axis == "level":
                         vals = vals * (100.0 if c.units == "hPa" else 1.0)
                     coords[axis] = vals
@@ -251,12 +251,11 @@ def read_answer(data: bytes, request: Request, where: str) -> dict[str, xr.DataA
                     "time", "level", "lat", "lon"
                 )
                 out[canon] = _canonical(da, request, where, name, units)
-                ref = nc.variables.get("reftime")
-                if ref is not None:
-                    per, base = _since(ref.units)
-                    out[canon].attrs["reftime"] = base + np.timedelta64(
-                        int(round(float(np.ravel(ref[:])[0]) * per)), "s"
-                    )
+                reftime = nc.variables.get("reftime")
+                if reftime is not None:
+                    per, base = _since(reftime.units)
+                    offset_s = int(round(float(np.ravel(reftime[:])[0]) * per))
+                    out[canon].attrs["reftime"] = base + np.timedelta64(offset_s, "s")
     except (ValueError, KeyError, AttributeError) as err:
         raise DataError(f"{where}: not netCDF-Java's grid layout ({err})") from None
     lat, lon = out["u"]["lat"].values, out["u"]["lon"].values
@@ -313,7 +312,7 @@ def fetch(request: Request, dl: Downloader) -> None:
     """Every step of one run, checked and cropped, merged with the steps a present file
     holds (``request.merge``), written to ``request.dest``."""
     init_s = request.times_s[0]
-    cubes, first_url = [], None
+    cubes, first_url = [], ""
     for step_s in request.steps_s:
         url, fields = get_answer(dl, request, init_s, step_s, accept_of(request))
         first_url = first_url or url.split("?", 1)[0]

@@ -65,7 +65,7 @@ def fetch(request: Request, dl: Downloader) -> None:
     present file holds, written to ``request.dest`` in ERA5 conventions."""
     from pipeline.fetch.era5 import write_day
 
-    parts, first_url = [], None
+    parts, first_url = [], ""
     for t_s in request.times_s:
         url, fields = ncei.get_answer(dl, request, t_s, 0.0, ncei.accept_of(request))
         first_url = first_url or url.split("?", 1)[0]
