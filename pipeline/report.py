@@ -98,6 +98,8 @@ class ByteProgress:
         self.announced = total_bytes is None
         self.total = 0 if total_bytes is None else int(total_bytes)
         self.done = 0
+        self.files_total = 0
+        self.files_done = 0
         self.t0 = time.monotonic()
         self._lock = threading.Lock()
         self.show = rep.verbosity >= 0 and getattr(rep.stream, "isatty", lambda: False)()
@@ -114,17 +116,26 @@ class ByteProgress:
             with self._lock:
                 self.total += n
 
+    def files(self, total: int) -> None:
+        """Count files too: ``total`` to write, :meth:`file_done` as each one is."""
+        self.files_total = int(total)
+
+    def file_done(self) -> None:
+        with self._lock:
+            self.files_done += 1
+
     def line(self) -> str:
-        """``label [#####     ] 12.3/40.0 MB 1.2 MB/s eta 23 s``"""
+        """``label [#####     ] 12.3/40.0 MB 1.2 MB/s eta 23 s`` (and ``, 3/10 files``)"""
         total = max(self.total, 1)
         frac = min(self.done / total, 1.0)
         elapsed = max(time.monotonic() - self.t0, 1e-9)
         rate = self.done / elapsed
         eta = max(total - self.done, 0) / rate if rate > 0 else float("inf")
         bar = "#" * int(30 * frac)
+        files = f", {self.files_done}/{self.files_total} files" if self.files_total else ""
         return (
             f"{self.label} [{bar:<30}] {self.done / 1e6:.1f}/{total / 1e6:.1f} MB "
-            f"{rate / 1e6:.1f} MB/s eta {eta:4.0f} s"
+            f"{rate / 1e6:.1f} MB/s eta {eta:4.0f} s{files}"
         )
 
     def close(self) -> None:

@@ -419,12 +419,15 @@ def test_refuses_to_fetch_into_a_synthetic_world(capsys):
 def test_progress_line_counts_bytes_and_time_left(monkeypatch):
     from pipeline.report import ByteProgress
 
-    clock = iter([100.0, 110.0, 200.0, 210.0])
+    clock = iter([100.0, 110.0, 110.0, 200.0, 210.0])
     monkeypatch.setattr("pipeline.report.time.monotonic", lambda: next(clock))
     bar = ByteProgress(Reporter(-1), 40e6, "fetch")
     bar.expect(5_000_000)  # a planned total is not changed by what the answers announce
     bar.add(10_000_000)  # 10 MB in 10 s: 1 MB/s, 30 MB left
     assert bar.line().endswith("10.0/40.0 MB 1.0 MB/s eta   30 s")
+    bar.files(10)
+    bar.file_done()
+    assert bar.line().endswith("eta   30 s, 1/10 files")
     announced = ByteProgress(Reporter(-1), None, "fetch soundings")  # no sizes published
     announced.expect(30_000_000)  # the Content-Length of two answers as they start
     announced.expect(10_000_000)

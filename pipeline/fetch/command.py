@@ -180,6 +180,7 @@ def download(requests: list[Request], rep, jobs: int):
     """Fetch ``requests`` with at most ``jobs`` at once; the first error stops the rest, but
     a file a source's archive lacks (``GAPS``) is listed: (written, gaps {file: why}, dl)."""
     progress = ByteProgress(rep, sum(r.estimated_bytes for r in requests), "fetch")
+    progress.files(len(requests))
     dl = Downloader(progress=progress)
     done: list[Path] = []
     gaps: dict[str, str] = {}
@@ -196,6 +197,7 @@ def download(requests: list[Request], rep, jobs: int):
                     gaps[str(req.dest)] = str(err)
                     continue
                 done.append(req.dest)
+                progress.file_done()
                 rep.detail(f"wrote {req.dest}")
         except BaseException:
             for f in futures:
