@@ -187,7 +187,7 @@ class Fetch:
     """Public archives that `fetch` reads (DESIGN 4.5); URLs may name a mirror or a test server."""
 
     analysis: Literal["cds", "arco", "ncei", "none"] = "cds"
-    forecast: Literal["gfs", "ecmwf-open", "ncei", "none"] = "gfs"
+    forecast: Literal["gfs", "ecmwf-open", "ncei", "rda", "none"] = "gfs"
     soundings: Literal["igra2", "wyoming", "none"] = "none"
     station: str = ""
     """Radiosonde station for soundings (IGRA2 id such as "ITM00016560", or WMO number)."""
@@ -203,6 +203,8 @@ class Fetch:
     """ERA5 grid asked of the CDS: 0.25 (native), 0.5 or 1.0 [deg] (download 1, 1/4, 1/16)."""
     ncei_url: str = "https://www.ncei.noaa.gov/thredds"
     """NCEI's THREDDS base (DESIGN 4.6): NCSS answers GFS 0.5 deg forecasts and analyses."""
+    rda_url: str = "https://tds.gdex.ucar.edu/thredds"
+    """NCAR's THREDDS base (ds084.1): NCSS answers GFS 0.25 deg forecasts since 2015."""
     ncei_accept: Literal["netcdf4", "netcdf"] = "netcdf4"
     """The format NCSS is asked for (netCDF-4, or netCDF-3 where a server lacks it)."""
     igra2_url: str = "https://www1.ncdc.noaa.gov/pub/data/igra"

@@ -54,14 +54,14 @@ def test_urls_follow_the_archives_layout(tmp_path):
     service spellings), the analysis names of both trees, and the query of DESIGN 4.6."""
     t_old = float(np.datetime64("2008-01-10T12:00", "s").astype("int64"))
     t_new = float(np.datetime64("2024-12-31T00:00", "s").astype("int64"))
-    old = ncei.candidate_urls("https://x/thredds", "forecast", t_old, 66 * 3600.0, "q")
+    old = ncei.candidate_urls(ncei.NCEI, "https://x/thredds", "forecast", t_old, 66 * 3600.0, "q")
     assert old[0] == (
         "https://x/thredds/ncss/grid/model-gfs-004-files-old/200801/20080110/"
         "gfs_4_20080110_1200_066.grb2?q"
     )
     assert old[1].startswith("https://x/thredds/ncss/model-gfs-004-files-old/")
     assert "/model-gfs-004-files/" in old[2]
-    new = ncei.candidate_urls("https://x/thredds", "analysis", t_new, 0.0, "q")
+    new = ncei.candidate_urls(ncei.NCEI, "https://x/thredds", "analysis", t_new, 0.0, "q")
     assert new[0].endswith("/model-gfs-g4-anl-files/202412/20241231/gfs_4_20241231_0000_000.grb2?q")
     assert new[2].endswith("-old/202412/20241231/gfsanl_4_20241231_0000_000.grb2?q")
     cfg = load_config(ncei_config(tmp_path, "https://x/thredds", tmp_path / "a.zarr"))
@@ -75,6 +75,21 @@ def test_urls_follow_the_archives_layout(tmp_path):
     # 16 x 16 points at 0.5 deg (36..43.5 N, 6..13.5 E), 41 levels since GFS v16, float32
     assert req.estimated_bytes == len(req.steps_s) * (12_000 + 4 * 41 * 256 * 4)
     assert ncei.level_count(np.datetime64("2010-01-01").astype(object)) == 26
+    rda_cfg = load_config(
+        ncei_config(
+            tmp_path / "r",
+            "https://x/thredds",
+            tmp_path / "a.zarr",
+            fetch={"forecast": "rda", "rda_url": "https://y/thredds"},
+        )
+    )
+    (run, *_) = command.plan_all(rda_cfg, needs_of(rda_cfg), ("forecast",))["rda"]
+    assert run.urls[0].startswith(
+        "https://y/thredds/ncss/grid/files/g/d084001/2025/20250107/gfs.0p25.2025010712.f066.grib2?"
+    )
+    assert run.dest.name == "forecast_rda_gfs0p25_2025010712.nc"
+    # 32 x 32 points at 0.25 deg (36..43.75 N, 5.75..13.5 E)
+    assert run.estimated_bytes == len(run.steps_s) * (12_000 + 4 * 41 * 32 * 32 * 4)
 
 
 def test_retry_after_and_checked_answers():

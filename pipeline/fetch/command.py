@@ -34,6 +34,7 @@ SOURCES = {
     "cds": "pipeline.fetch.cds",
     "ncei": "pipeline.fetch.ncei",
     "ncei-analysis": "pipeline.fetch.ncei_analysis",
+    "rda": "pipeline.fetch.rda",
 }
 """Source name -> its module (``plan``, ``fetch`` and the facts KIND, UNIT, NEEDS_KEY...)."""
 BY_SETTING = {("analysis", "ncei"): "ncei-analysis"}

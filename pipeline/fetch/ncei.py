@@ -1,9 +1,9 @@
 """GFS 0.5 deg forecasts from NCEI's THREDDS server, cropped on the server by its NetCDF
 Subset Service (NCSS), one request per (run, step) (DESIGN 4.6).
 
-The archive's layout is data (:data:`TREES`, :data:`SERVICES`), tried in order with a
-fallback on 404, as herbie keeps its templates; facts checked with the search tool
-(Dec 2026):
+The archive's layout is data (:data:`NCEI`, a :class:`Thredds`; NCAR's :mod:`.rda` is
+another), tried in order with a fallback on 404, as herbie keeps its templates; facts
+checked with the search tool (Dec 2026):
 
 - forecasts ``model-gfs-004-files/YYYYMM/YYYYMMDD/gfs_4_YYYYMMDD_HH00_FFF.grb2``, the older
   runs in ``model-gfs-004-files-old`` (same names); the split is near 2020-06-01 (a client of
@@ -45,13 +45,8 @@ GAPS = True
 error: the stages skip the days it would have served."""
 PARTIAL = True
 """A present file holding fewer steps than needed gets only the missing steps."""
-LICENCE = "NOAA NCEI GFS archive: public domain (U.S. Government work), no restrictions"
-FIRST_DAY = dt.date(2006, 10, 10)
-SPLIT_DAY = dt.date(2020, 6, 1)
-"""Runs from this day on are looked for in the new tree first, older ones in ``-old``."""
 INIT_HOURS_UTC = (0, 6, 12, 18)
 STEP_S = 3 * 3600.0
-GRID_DEG = 0.5
 LEVELS_HPA = (
     1000, 975, 950, 925, 900, 850, 800, 750, 700, 650, 600, 550, 500, 450, 400, 350, 300,
     250, 200, 150, 100, 70, 50, 30, 20, 10,
@@ -66,18 +61,46 @@ VARIABLES = (
     "Geopotential_height_isobaric",
 )
 """netCDF-Java's names of u, v, t and gh (gpm), in canonical order."""
-SERVICES = ("ncss/grid", "ncss")
-TREES = {
-    "forecast": (
-        ("model-gfs-004-files", "gfs_4_{t:%Y%m%d}_{t:%H}00_{step:03d}.grb2"),
-        ("model-gfs-004-files-old", "gfs_4_{t:%Y%m%d}_{t:%H}00_{step:03d}.grb2"),
-    ),
-    "analysis": (
-        ("model-gfs-g4-anl-files", "gfs_4_{t:%Y%m%d}_{t:%H}00_000.grb2"),
-        ("model-gfs-g4-anl-files-old", "gfsanl_4_{t:%Y%m%d}_{t:%H}00_000.grb2"),
-    ),
-}
-"""Per kind the archive's trees, newest first: (catalogue, file name template)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Thredds:
+    """One THREDDS server's GFS archive as data (herbie-style templates): per kind the file
+    paths after the service, tried in order on 404 (the newest tree first from ``split_day``
+    on, the oldest first before it), the service spellings, the grid and the span."""
+
+    name: str
+    paths: dict[str, tuple[str, ...]]
+    services: tuple[str, ...]
+    split_day: dt.date | None
+    first_day: dt.date
+    grid_deg: float
+    stem: str
+    """Start of the fetched files' names."""
+    licence: str
+
+
+NCEI = Thredds(
+    name="ncei",
+    paths={
+        "forecast": (
+            "model-gfs-004-files/{t:%Y%m}/{t:%Y%m%d}/gfs_4_{t:%Y%m%d}_{t:%H}00_{step:03d}.grb2",
+            "model-gfs-004-files-old/{t:%Y%m}/{t:%Y%m%d}/gfs_4_{t:%Y%m%d}_{t:%H}00_{step:03d}.grb2",
+        ),
+        "analysis": (
+            "model-gfs-g4-anl-files/{t:%Y%m}/{t:%Y%m%d}/gfs_4_{t:%Y%m%d}_{t:%H}00_000.grb2",
+            "model-gfs-g4-anl-files-old/{t:%Y%m}/{t:%Y%m%d}/gfsanl_4_{t:%Y%m%d}_{t:%H}00_000.grb2",
+        ),
+    },
+    services=("ncss/grid", "ncss"),
+    split_day=dt.date(2020, 6, 1),
+    first_day=dt.date(2006, 10, 10),
+    grid_deg=0.5,
+    stem="ncei_gfs4",
+    licence="NOAA NCEI GFS archive: public domain (U.S. Government work), no restrictions",
+)
+LICENCE = NCEI.licence
+FIRST_DAY = NCEI.first_day
 HEADER_BYTES = 12_000
 """netCDF-Java's header, coordinates and attributes in one answer (estimate) [bytes]."""
 CANONICAL = ("u", "v", "t", "zg")
@@ -99,12 +122,12 @@ def answer_bytes(day: dt.date, points: int) -> int:
     return HEADER_BYTES + len(VARIABLES) * level_count(day) * points * 4
 
 
-def region_points(needs: Needs) -> int:
-    """Points of the 0.5 deg grid inside the region."""
+def region_points(needs: Needs, grid_deg: float) -> int:
+    """Points of a ``grid_deg`` grid [deg] inside the region."""
     r = needs.region
 
     def count(lo: float, hi: float) -> int:
-        return int(np.floor(hi / GRID_DEG + 1e-9) - np.ceil(lo / GRID_DEG - 1e-9)) + 1
+        return int(np.floor(hi / grid_deg + 1e-9) - np.ceil(lo / grid_deg - 1e-9)) + 1
 
     return count(r.lat_min, r.lat_max) * count(r.lon_min, r.lon_max)
 
@@ -113,17 +136,20 @@ def _when(t_s: float) -> dt.datetime:
     return np.datetime64(int(t_s), "s").astype(dt.datetime)
 
 
-def candidate_urls(base: str, kind: str, t_s: float, step_s: float, query: str) -> list[str]:
+def candidate_urls(
+    archive: Thredds, base: str, kind: str, t_s: float, step_s: float, query: str
+) -> list[str]:
     """The URLs of one (run, step) file, in the order to try: the tree of the run's era
-    first, then the other, each with both spellings of the service."""
+    first, then the others, each with every spelling of the service."""
     t = _when(t_s)
-    trees = TREES[kind] if t.date() >= SPLIT_DAY else TREES[kind][::-1]
+    paths = archive.paths[kind]
+    if archive.split_day is not None and t.date() < archive.split_day:
+        paths = paths[::-1]
     step_h = int(round(step_s / 3600.0))
     return [
-        f"{base.rstrip('/')}/{service}/{tree}/{t:%Y%m}/{t:%Y%m%d}/"
-        f"{name.format(t=t, step=step_h)}?{query}"
-        for tree, name in trees
-        for service in SERVICES
+        f"{base.rstrip('/')}/{service}/{path.format(t=t, step=step_h)}?{query}"
+        for path in paths
+        for service in archive.services
     ]
 
 
@@ -144,16 +170,22 @@ def ncss_query(request: Request, accept: str) -> str:
 
 def plan(needs: Needs, settings) -> list[Request]:
     """One Request (one file) per forecast run: one NCSS request per step."""
-    levels = needs.levels_hpa(NAME, LEVELS_HPA)
+    return plan_runs(NCEI, needs, settings.ncei_url, settings.ncei_accept)
+
+
+def plan_runs(archive: Thredds, needs: Needs, base: str, accept: str) -> list[Request]:
+    """The forecast runs of ``archive`` the needs name: one Request per run, one NCSS
+    request per step, at ``base`` (the server's THREDDS root)."""
+    levels = needs.levels_hpa(archive.name, LEVELS_HPA)
     runs = needs.forecast_runs(INIT_HOURS_UTC, STEP_S)
-    check_span(NAME, FIRST_DAY, None, list(runs))
-    points = region_points(needs)
+    check_span(archive.name, archive.first_day, None, list(runs))
+    points = region_points(needs, archive.grid_deg)
     out = []
     for init_s, steps in runs.items():
         req = Request(
-            source=NAME,
-            kind=KIND,
-            dest=destination(needs.forecast_pattern, f"ncei_gfs4_{stamp(init_s)}"),
+            source=archive.name,
+            kind="forecast",
+            dest=destination(needs.forecast_pattern, f"{archive.stem}_{stamp(init_s)}"),
             times_s=(init_s,),
             steps_s=tuple(float(s) for s in steps),
             levels_hpa=tuple(levels),
@@ -163,8 +195,8 @@ def plan(needs: Needs, settings) -> list[Request]:
             messages=len(steps),
             estimated_bytes=len(steps) * answer_bytes(_when(init_s).date(), points),
         )
-        query = ncss_query(req, settings.ncei_accept)
-        urls = tuple(candidate_urls(settings.ncei_url, KIND, init_s, s, query)[0] for s in steps)
+        query = ncss_query(req, accept)
+        urls = tuple(candidate_urls(archive, base, "forecast", init_s, s, query)[0] for s in steps)
         out.append(dataclasses.replace(req, urls=urls))
     return out
 
@@ -289,11 +321,11 @@ def _canonical(da, request, where, name, units) -> xr.DataArray:
     return da.sel(level=[have[np.isclose(have, p)][0] for p in want]).assign_coords(level=want)
 
 
-def get_answer(dl: Downloader, request: Request, t_s: float, step_s: float, accept: str):
+def get_answer(archive: Thredds, dl: Downloader, request: Request, t_s: float, step_s: float):
     """One (run, step) through every candidate URL until one is not a 404: (url, variables)."""
-    query = ncss_query(request, accept)
+    query = request.urls[0].split("?", 1)[1]
     base = request.urls[0].split("/ncss", 1)[0]
-    urls = candidate_urls(base, request.kind, t_s, step_s, query)
+    urls = candidate_urls(archive, base, request.kind, t_s, step_s, query)
     for url in urls:
         try:
             data = dl.get(url, check=check_netcdf)
@@ -303,18 +335,18 @@ def get_answer(dl: Downloader, request: Request, t_s: float, step_s: float, acce
     raise NotFound(f"{urls[0].split('?', 1)[0]}: HTTP 404 not found (in every tree and spelling)")
 
 
-def accept_of(request: Request) -> str:
-    """The ``accept`` format the plan asked for."""
-    return urllib.parse.parse_qs(request.urls[0].split("?", 1)[1])["accept"][0]
-
-
 def fetch(request: Request, dl: Downloader) -> None:
     """Every step of one run, checked and cropped, merged with the steps a present file
     holds (``request.merge``), written to ``request.dest``."""
+    fetch_run(NCEI, request, dl)
+
+
+def fetch_run(archive: Thredds, request: Request, dl: Downloader) -> None:
+    """:func:`fetch` for the runs of ``archive``."""
     init_s = request.times_s[0]
     cubes, first_url = [], ""
     for step_s in request.steps_s:
-        url, fields = get_answer(dl, request, init_s, step_s, accept_of(request))
+        url, fields = get_answer(archive, dl, request, init_s, step_s)
         first_url = first_url or url.split("?", 1)[0]
         valid = np.datetime64(int(init_s + step_s), "s")
         got = fields["u"]["time"].values.astype("datetime64[s]")
@@ -328,7 +360,7 @@ def fetch(request: Request, dl: Downloader) -> None:
     ds = xr.concat(cubes, dim="step", join="exact").assign_coords(step=steps)
     ds = ds.expand_dims(init=init).transpose("init", "step", "level", "lat", "lon")
     ds = merged(present_dataset(request), ds, "step")
-    attrs = provenance(first_url, LICENCE) | holdings_attrs(
+    attrs = provenance(first_url, archive.licence) | holdings_attrs(
         request, steps_s=ds["step"].values / np.timedelta64(1, "s")
     )
     with NETCDF_LOCK:

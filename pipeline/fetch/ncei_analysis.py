@@ -2,7 +2,7 @@
 
 One request per analysis time (00, 06, 12, 18 UTC), the region box and the four variables;
 one file per launch day with the coverage rule's times on the 6-hourly grid, written in ERA5
-conventions. The trees, names and service spellings are :data:`pipeline.fetch.ncei.TREES`.
+conventions. The trees, names and service spellings are :data:`pipeline.fetch.ncei.NCEI`.
 Six-hourly where ERA5 is hourly: what that costs the statistics is in the README.
 """
 
@@ -38,7 +38,7 @@ def plan(needs: Needs, settings) -> list[Request]:
     levels = tuple(needs.levels_hpa(NAME, ncei.LEVELS_HPA))
     per_day = needs.analysis_times_s(STEP_S)
     check_span(NAME, FIRST_DAY, None, np.concatenate(per_day) if per_day else [])
-    points = ncei.region_points(needs)
+    points = ncei.region_points(needs, ncei.NCEI.grid_deg)
     out = []
     for launch_s, times in zip(needs.launch_s, per_day, strict=True):
         req = Request(
@@ -55,7 +55,9 @@ def plan(needs: Needs, settings) -> list[Request]:
             estimated_bytes=sum(ncei.answer_bytes(ncei._when(t).date(), points) for t in times),
         )
         query = ncei.ncss_query(req, settings.ncei_accept)
-        urls = tuple(ncei.candidate_urls(settings.ncei_url, KIND, t, 0.0, query)[0] for t in times)
+        urls = tuple(
+            ncei.candidate_urls(ncei.NCEI, settings.ncei_url, KIND, t, 0.0, query)[0] for t in times
+        )
         out.append(dataclasses.replace(req, urls=urls))
     return out
 
@@ -67,7 +69,7 @@ def fetch(request: Request, dl: Downloader) -> None:
 
     parts, first_url = [], ""
     for t_s in request.times_s:
-        url, fields = ncei.get_answer(dl, request, t_s, 0.0, ncei.accept_of(request))
+        url, fields = ncei.get_answer(ncei.NCEI, dl, request, t_s, 0.0)
         first_url = first_url or url.split("?", 1)[0]
         when = np.datetime64(int(t_s), "s")
         got = fields["u"]["time"].values.astype("datetime64[s]")
