@@ -22,7 +22,7 @@ from pipeline.cli import main
 from pipeline.config import load_config
 from pipeline.coverage import forecast_inits_s
 from pipeline.errors import ConfigError, DataError
-from pipeline.fetch import command, ecmwf_open, era5, gfs
+from pipeline.fetch import ecmwf_open, era5, gfs, session
 from pipeline.fetch.cds import cds_requests
 from pipeline.fetch.needs import needs_of
 from pipeline.report import Reporter
@@ -326,7 +326,7 @@ def test_cds_request_and_missing_key(tmp_path, monkeypatch, capsys):
             },
         )
     )
-    (req,) = command.plan_all(cfg, needs_of(cfg, dt.date(2025, 2, 1)), ("analysis",))["cds"]
+    (req,) = session.plan_all(cfg, needs_of(cfg, dt.date(2025, 2, 1)), ("analysis",))["cds"]
     (body,) = cds_requests(req)
     assert body["day"] == ["01"] and body["month"] == ["02"] and body["year"] == ["2025"]
     assert body["time"] == [f"{h:02d}:00" for h in range(0, 9)]  # 06 UTC - 6 h .. end of ascent
@@ -385,7 +385,7 @@ def test_nightly_fetch_then_decisions_for_the_day(archive, tmp_path, capsys):
     cfg = fetch_config(tmp_path, url, root / "arco.zarr", schedule=few)
     day = dt.date(2025, 2, 2)
     now = dt.datetime(2025, 2, 1, 20, tzinfo=dt.UTC)
-    written = command.fetch_usable(load_config(cfg), Reporter(-1), day, now=now)
+    written = session.fetch_usable(load_config(cfg), Reporter(-1), day, now=now)
     inits = sorted(
         xr.open_dataset(p)["init_time"].values[0] for p in written if "forecast" in p.name
     )
@@ -497,7 +497,7 @@ def test_cds_requests_split_at_a_month_boundary(tmp_path):
             },
         )
     )
-    (req,) = command.plan_all(cfg, needs_of(cfg, dt.date(2025, 2, 1)), ("analysis",))["cds"]
+    (req,) = session.plan_all(cfg, needs_of(cfg, dt.date(2025, 2, 1)), ("analysis",))["cds"]
     jan, feb = cds_requests(req)
     assert (jan["month"], jan["day"], jan["time"]) == (["01"], ["31"], ["21:00", "22:00", "23:00"])
     assert (feb["month"], feb["day"], feb["time"][0]) == (["02"], ["01"], "00:00")

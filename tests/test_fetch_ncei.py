@@ -18,7 +18,7 @@ import xarray as xr
 
 from pipeline.cli import main
 from pipeline.config import load_config
-from pipeline.fetch import command, ncei, ncei_analysis
+from pipeline.fetch import ncei, ncei_analysis, session
 from pipeline.fetch.download import Downloader, retry_after_s
 from pipeline.fetch.needs import needs_of
 from pipeline.report import Reporter
@@ -83,7 +83,7 @@ def test_urls_follow_the_archives_layout(tmp_path):
             fetch={"forecast": "rda", "rda_url": "https://y/thredds"},
         )
     )
-    (run, *_) = command.plan_all(rda_cfg, needs_of(rda_cfg), ("forecast",))["rda"]
+    (run, *_) = session.plan_all(rda_cfg, needs_of(rda_cfg), ("forecast",))["rda"]
     assert run.urls[0].startswith(
         "https://y/thredds/ncss/grid/files/g/d084001/2025/20250107/gfs.0p25.2025010712.f066.grib2?"
     )
@@ -312,9 +312,9 @@ def assert_same_files(a: Path, b: Path, exact: bool = True) -> None:
 
 
 def test_sources_declare_their_facts():
-    for name in command.SOURCES:
-        module = command.source_module(name)
+    for name in session.SOURCES:
+        module = session.source_module(name)
         assert module.KIND in ("analysis", "forecast") and module.UNIT
         assert isinstance(module.NEEDS_KEY, bool)
-    assert command.source_of("analysis", "ncei") == ncei_analysis.NAME
-    assert command.source_of("forecast", "ncei") == ncei.NAME
+    assert session.source_of("analysis", "ncei") == ncei_analysis.NAME
+    assert session.source_of("forecast", "ncei") == ncei.NAME

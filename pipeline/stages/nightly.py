@@ -118,7 +118,7 @@ def run(cfg, rep, day: dt.date | None = None, fetch: bool = False) -> list[Path]
     t0 = time.monotonic()
     out = cfg.out_dir
     if fetch:  # the fetch side (pipeline.fetch, DESIGN 4.5)
-        from pipeline.fetch.command import fetch_usable
+        from pipeline.fetch.session import fetch_usable
 
         if day is None:
             day = next_launch_day(cfg.schedule, dt.datetime.now(dt.UTC))

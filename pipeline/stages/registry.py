@@ -177,7 +177,7 @@ STAGE_LIST: tuple[Stage, ...] = (
     ),
     Stage(
         "fetch",
-        "pipeline.fetch.command",
+        "pipeline.stages.fetch",
         "download what the config needs from public archives",
         (
             CONFIG,

@@ -1,4 +1,5 @@
-"""The `fetch` command (DESIGN 4.5, 4.6): plan what the config's days need, say it
+"""Fetching what a config needs (DESIGN 4.5, 4.6), for the `fetch` stage and `nightly
+--fetch`: plan what the config's days need, say it
 (--dry-run, as text or --json), or download what is missing with bounded parallelism, and
 record it in manifest.json.
 
@@ -226,7 +227,7 @@ def _soundings(cfg, rep, day, dry_run, jobs) -> tuple[list[Path], int]:
     return written, dl.bytes_read
 
 
-def run(
+def fetch_needs(
     cfg,
     rep,
     what: tuple[str, ...] | None = None,
@@ -318,4 +319,6 @@ def fetch_usable(cfg, rep, day: dt.date | None, now: dt.datetime | None = None) 
     ``now`` (default: the clock): the newest runs disseminated, the analyses published."""
     now = now or dt.datetime.now(dt.UTC)
     rep.info(f"nightly --fetch: what exists at {now:%Y-%m-%d %H:%M} UTC")
-    return run(cfg, rep, what=("analysis", "forecast"), day=day, now=now, with_config_days=True)
+    return fetch_needs(
+        cfg, rep, what=("analysis", "forecast"), day=day, now=now, with_config_days=True
+    )
