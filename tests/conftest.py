@@ -12,7 +12,8 @@ import pytest
 from pipeline.config import Balloon
 
 ROOT = Path(__file__).resolve().parents[1]
-REAL_SAMPLES = ROOT.parent / "shared" / "real_samples"
+REAL_SAMPLES = Path(os.environ.get("REAL_SAMPLES", ROOT.parent / "shared" / "real_samples"))
+"""../shared/real_samples beside the checkout (``REAL_SAMPLES`` names it from a worktree)."""
 
 # rerun writes analytics settings under $HOME: keep tests away from the user's home.
 os.environ.setdefault("RERUN_ANALYTICS", "0")

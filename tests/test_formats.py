@@ -12,7 +12,7 @@ import pytest
 
 from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.errors import DataError
-from pipeline.io.readers import open_analysis
+from pipeline.io.readers import open_analysis, open_dataset_any
 from pipeline.io.soundings import detect_format, read_raob, read_soundings
 
 KT = 1852.0 / 3600.0
@@ -111,12 +111,18 @@ def test_grib_without_pressure_levels_says_what_it_holds(tmp_path):
     assert "['2t on heightAboveGround', 'msl on meanSea']" in text and "radiosonde files" in text
 
 
-def test_truncated_grib_is_truncated(tmp_path):
-    path = write_grib(tmp_path / "full.grib", [("u", 1000), ("v", 1000), ("t", 1000)])
+def test_truncated_grib_reads_the_good_messages_and_names_the_cut_one(tmp_path):
+    fields = [("u", 1000), ("v", 1000), ("t", 1000), ("z", 1000), ("u", 850)]
+    path = write_grib(tmp_path / "full.grib", fields)
     cut = tmp_path / "cut.grib"
     cut.write_bytes(path.read_bytes()[: path.stat().st_size - 200])
-    with pytest.raises(DataError, match=r"cut\.grib: cannot open \(grib, truncated or corrupt"):
-        open_analysis(cut)
+    kind, ds = open_dataset_any(cut)
+    assert kind == "analysis" and list(ds["level"].values) == [100000.0]
+    assert "message 5: PrematureEndOfFileError" in ds.attrs["skipped"]
+    only = tmp_path / "only.grib"
+    only.write_bytes(path.read_bytes()[:100])
+    with pytest.raises(DataError, match=r"only\.grib: no readable GRIB message \(message 1: "):
+        open_analysis(only)
 
 
 # ----------------------------------------------------------------------------- RAOB

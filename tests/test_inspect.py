@@ -76,10 +76,12 @@ def test_cli_good_file_exit_0(files):
 def test_cli_bad_file_exit_2_one_line(files):
     proc = run_cli("inspect", str(files["bad"]))
     assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == [
-        f"error: {files['bad']}: not a netCDF or GRIB file "
-        "(neither netCDF (CDF/HDF5 header) nor GRIB)"
-    ]
+    (line,) = proc.stderr.strip().splitlines()
+    assert line.startswith(
+        f"error: {files['bad']}: not a file of a kind read here "
+        "(neither netCDF (CDF/HDF5 header) nor GRIB); the readers read gridded analyses"
+    )
+    assert "University of Wyoming TEXT:LIST" in line and "BUFR" in line
 
 
 def test_cli_several_files_describes_good_lists_bad(files, tmp_path):
@@ -89,7 +91,7 @@ def test_cli_several_files_describes_good_lists_bad(files, tmp_path):
     assert "analysis SYNTHETIC" in proc.stdout
     lines = proc.stderr.strip().splitlines()
     assert lines[0] == f"error: {missing_glob}: no files match this glob"
-    assert lines[1].startswith(f"error: {files['bad']}: not a netCDF or GRIB file")
+    assert lines[1].startswith(f"error: {files['bad']}: not a file of a kind read here")
     assert lines[-1] == "error: inspect: 2 of 3 inputs are not usable (errors above)"
 
 

@@ -341,9 +341,19 @@ def test_missing_variable(tmp_path):
 
 def test_unknown_units(tmp_path):
     names = dict(ERA5_NAMES)
-    names["u"] = ("u", {"units": "furlongs per fortnight"}, 1.0, 0.0)
-    with pytest.raises(DataError, match=r"uu\.nc: variable 'u' \(u\): unknown units 'furlongs"):
+    names["u"] = ("u", {"units": "metres per bogon"}, 1.0, 0.0)
+    with pytest.raises(DataError, match=r"uu\.nc: variable 'u' \(u\): unknown units 'metres per b"):
         open_analysis(write_raw(tmp_path / "uu.nc", era5_old_axes(), names))
+
+
+def test_any_units_the_library_parses(tmp_path):
+    """Units are parsed (UDUNITS-2), not looked up: furlongs per fortnight is a speed."""
+    names = dict(ERA5_NAMES)
+    names["u"] = ("u", {"units": "furlongs per fortnight"}, 1.0, 0.0)
+    ds = open_analysis(write_raw(tmp_path / "ff.nc", era5_old_axes(), names))
+    ref = open_analysis(write_raw(tmp_path / "ms.nc", era5_old_axes(), ERA5_NAMES))
+    furlong_per_fortnight = 201.168 / (14 * 86400.0)
+    np.testing.assert_allclose(ds["u"].values, ref["u"].values * furlong_per_fortnight, rtol=1e-5)
 
 
 def test_unknown_level_units(tmp_path):
@@ -401,10 +411,10 @@ def test_truncated_netcdf3_and_netcdf4(tmp_path):
 
 def test_not_netcdf_empty_and_absent(tmp_path):
     (tmp_path / "notes.nc").write_text("these are not data\n")
-    with pytest.raises(DataError, match=r"notes\.nc: not a netCDF or GRIB file"):
+    with pytest.raises(DataError, match=r"notes\.nc: not a file of a kind read here"):
         open_analysis(tmp_path / "notes.nc")
     (tmp_path / "empty.nc").write_bytes(b"")
-    with pytest.raises(DataError, match=r"empty\.nc: not a netCDF or GRIB file \(an empty"):
+    with pytest.raises(DataError, match=r"empty\.nc: not a file of a kind read here \(an empty"):
         open_analysis(tmp_path / "empty.nc")
     with pytest.raises(DataError, match=r"absent\.nc: no such file"):
         open_analysis(tmp_path / "absent.nc")
@@ -412,10 +422,10 @@ def test_not_netcdf_empty_and_absent(tmp_path):
         open_analysis(str(tmp_path / "era5_*.nc"))
 
 
-def test_grib_without_cfgrib_says_install_extra(tmp_path, monkeypatch):
+def test_grib_without_eccodes_says_install_extra(tmp_path, monkeypatch):
     (tmp_path / "x.grib").write_bytes(b"GRIB" + bytes(100))
-    monkeypatch.setitem(sys.modules, "cfgrib", None)  # import cfgrib -> ImportError
-    with pytest.raises(DataError, match=r"x\.grib: GRIB files need cfgrib .*`grib` extra"):
+    monkeypatch.setitem(sys.modules, "eccodes", None)  # import eccodes -> ImportError
+    with pytest.raises(DataError, match=r"x\.grib: GRIB files need eccodes: .*`grib` extra"):
         open_analysis(tmp_path / "x.grib")
 
 

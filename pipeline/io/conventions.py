@@ -1,12 +1,13 @@
-"""Names, units and standard names of the real files: the tables the readers share.
+"""Names, standard names and units of real files, shared by the gridded and radiosonde readers.
 
-The gridded readers (:mod:`pipeline.io.readers`) and the radiosonde readers
-(:mod:`pipeline.io.soundings`) recognise variables and coordinates by these names and convert
-every value to SI with :func:`si_scale` / :func:`to_si` (pvlib style: one table, one lookup).
+Units are parsed with cf-units (UDUNITS-2, the library CF names): any spelling it reads, a
+trailing qualifier ("m above mean sea level"), and the meteorological aliases of
+:data:`UNIT_ALIASES`; :func:`to_si` converts to :data:`SI_UNITS`.
 """
 
 from __future__ import annotations
 
+import functools
 import re
 
 import numpy as np
@@ -72,46 +73,35 @@ DESCRIPTIONS = {
     "zg": "geopotential or geopotential height",
 }
 
-_WIND_UNITS = (
-    "m s-1",
-    "m/s",
-    "ms-1",
-    "m.s-1",
-    "meter/second",
-    "meters/second",
-    "metre/second",
-    "meter/sec",
-    "meters/sec",
-    "m sec-1",
-)
-UNITS: dict[str, dict[str, tuple[float, float]]] = {
-    "wind": {u: (1.0, 0.0) for u in _WIND_UNITS}
-    | {u: (KNOT_M_S, 0.0) for u in ("knots", "knot", "kt", "kts")},
-    "temperature": {u: (1.0, 0.0) for u in ("k", "kelvin", "degk", "deg_k", "deg k")}
-    | {
-        u: (1.0, ZERO_CELSIUS_K)
-        for u in ("degc", "deg_c", "deg c", "c", "celsius", "degrees_celsius")
-    },
-    "height": {
-        u: (1.0 / G0_M_S2, 0.0) for u in ("m2 s-2", "m2/s2", "m2.s-2", "m2s-2", "j kg-1", "j/kg")
-    }
-    | {u: (1.0, 0.0) for u in ("m", "gpm", "meter", "meters", "metre", "metres", "gp m")},
-    "length": {u: (1.0, 0.0) for u in ("m", "meter", "meters", "metre", "metres")}
-    | {"km": (1000.0, 0.0)},
-    "pressure": {
-        "pa": (1.0, 0.0),
-        "hpa": (100.0, 0.0),
-        "hectopascal": (100.0, 0.0),
-        "hectopascals": (100.0, 0.0),
-        "mb": (100.0, 0.0),
-        "mbar": (100.0, 0.0),
-        "millibar": (100.0, 0.0),
-        "millibars": (100.0, 0.0),
-        "kpa": (1000.0, 0.0),
-    },
+SI_UNITS = {
+    "wind": "m s-1",
+    "temperature": "K",
+    "height": "m",
+    "length": "m",
+    "pressure": "Pa",
+    "time": "s",
 }
-"""Quantity -> normalised raw units -> (scale, offset): SI value = raw * scale + offset.
-"height" is geopotential height (geopotential is divided by g0); "length" is geometric."""
+"""Quantity -> the SI units every value of it is converted to. "height" is geopotential height:
+geopotential [m2 s-2] is divided by g0; "length" is geometric."""
+
+UNIT_ALIASES = {
+    "gpm": "m",
+    "gp m": "m",
+    "gpdm": "dam",
+    "geopotential meter": "m",
+    "geopotential meters": "m",
+    "mb": "hPa",
+    "mbar": "hPa",
+    "hpa": "hPa",
+    "kpa": "kPa",
+    "c": "degC",
+    "deg c": "degC",
+    "ms-1": "m s-1",
+    "m sec-1": "m s-1",
+}
+"""Meteorological spellings that UDUNITS-2 reads otherwise or not at all (lower case): "mb" is
+millibar, not millibarn; "C" is degree Celsius, not coulomb; "ms-1" is m s-1, not per ms;
+"gpm" (geopotential metre) and its kin are the metres of geopotential height."""
 
 QUANTITY = {"u": "wind", "v": "wind", "t": "temperature", "zg": "height"}
 CANONICAL_ATTRS = {
@@ -143,45 +133,74 @@ STEP_NAMES = ("step", "lead_time", "leadtime", "forecast_period", "lead")
 TIME_NAMES = ("time", "valid_time", "date", "datetime")
 LAT_UNITS = ("degrees_north", "degree_north", "degree_n", "degrees_n", "degreen", "degreesn")
 LON_UNITS = ("degrees_east", "degree_east", "degree_e", "degrees_e", "degreee", "degreese")
-STEP_UNITS = {
-    "hours": "h",
-    "hour": "h",
-    "h": "h",
-    "hr": "h",
-    "hrs": "h",
-    "minutes": "min",
-    "minute": "min",
-    "min": "min",
-    "seconds": "s",
-    "second": "s",
-    "s": "s",
-    "sec": "s",
-    "days": "D",
-    "day": "D",
-    "d": "D",
-}
-"""Normalised time units -> pandas/numpy unit code."""
 
 
 def norm_units(units: object) -> str:
-    """Units text in a comparable form: lower case, ``**`` and ``^`` dropped, single spaces."""
-    text = str(units).strip().lower().replace("**", "").replace("^", "")
-    return " ".join(text.split())
+    """Units text in a comparable form: lower case, single spaces."""
+    return " ".join(str(units).strip().lower().split())
+
+
+@functools.lru_cache(maxsize=256)
+def _parse(text: str):
+    """The cf_units.Unit of ``text`` and the qualifier after it ("m above mean sea level" ->
+    (m, "above mean sea level")), or None when no leading run of words is a unit."""
+    import cf_units
+
+    words = text.split()
+    for n in range(len(words), 0, -1):
+        head = " ".join(words[:n])
+        for spelling in (UNIT_ALIASES.get(head.lower()), head, head.lower()):
+            if spelling is None:
+                continue
+            try:
+                unit = cf_units.Unit(spelling)
+            except ValueError:
+                continue
+            if not unit.is_unknown() and not unit.is_no_unit():
+                return unit, " ".join(words[n:])
+    return None
 
 
 def si_scale(quantity: str, units: object) -> tuple[float, float] | None:
-    """(scale, offset) that turn ``units`` of ``quantity`` into SI, or None if unknown."""
-    return UNITS[quantity].get(norm_units(units))
+    """(scale, offset) that turn ``units`` of ``quantity`` into SI (:data:`SI_UNITS`), or None
+    when ``units`` do not parse (UDUNITS-2, with a trailing qualifier allowed) or are not
+    units of ``quantity``. A "height" in geopotential (m2 s-2) is divided by g0."""
+    return _si_scale(quantity, str(units).strip())
+
+
+@functools.lru_cache(maxsize=256)
+def _si_scale(quantity: str, units: str) -> tuple[float, float] | None:
+    import cf_units
+
+    parsed = _parse(units)
+    if parsed is None or parsed[0].is_time_reference():
+        return None
+    unit, divisor = parsed[0], 1.0
+    target = cf_units.Unit(SI_UNITS[quantity])
+    if quantity == "height" and unit.is_convertible(cf_units.Unit("m2 s-2")):
+        target, divisor = cf_units.Unit("m2 s-2"), G0_M_S2
+    if not unit.is_convertible(target):
+        return None
+    offset = float(unit.convert(0.0, target))
+    scale = float(unit.convert(1.0, target)) - offset
+    return scale / divisor, offset / divisor
 
 
 def to_si(values, quantity: str, units: object, where: str) -> np.ndarray:
     """``values`` [units] of ``quantity`` in SI; DataError naming ``where`` for unknown units."""
     scale = si_scale(quantity, units)
     if scale is None:
-        raise DataError(
-            f"{where}: unknown units {units!r}; expected one of {sorted(UNITS[quantity])}"
-        )
+        raise DataError(units_error(where, quantity, units))
     return np.asarray(values, dtype=np.float64) * scale[0] + scale[1]
+
+
+def units_error(where: str, quantity: str, units: object) -> str:
+    """The one-line message for units that are not units of ``quantity``."""
+    return (
+        f"{where}: unknown units {units!r}; expected {quantity} units "
+        f"convertible to {SI_UNITS[quantity]}"
+        + (" (or geopotential in m2 s-2)" if quantity == "height" else "")
+    )
 
 
 _EPOCH = re.compile(

@@ -1,0 +1,65 @@
+"""Opening one netCDF file lazily: size check of classic files, a small chunk cache."""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+
+import xarray as xr
+
+from pipeline.errors import DataError
+
+
+def check_netcdf3_size(path: Path) -> None:
+    """DataError if a classic (CDF-1/2) file is shorter than its header says.
+
+    netCDF-C reads the missing tail of a truncated classic file as zeros without an error;
+    scipy's reader maps each variable onto the file and fails when it does not fit.
+    """
+    with open(path, "rb") as fh:
+        if fh.read(4) not in (b"CDF\x01", b"CDF\x02"):
+            return
+    from scipy.io import netcdf_file
+
+    try:
+        with netcdf_file(path, mmap=True, maskandscale=False):
+            pass
+    except Exception as err:
+        raise DataError(
+            f"{path}: truncated or corrupt netCDF-3 file (the data do not fit "
+            f"the size its header declares: {err})"
+        ) from None
+
+
+NETCDF_CHUNK_CACHE_BYTES = 256 * 2**10
+"""Chunk cache of each variable of the netCDF files we read [bytes] (netCDF-C: 64 MiB)."""
+
+
+@contextlib.contextmanager
+def small_chunk_cache():
+    """Files opened inside get a small chunk cache per variable; writers keep the default.
+
+    Each open variable keeps up to 64 MiB of decompressed chunks by default and the files stay
+    open (xarray's file cache), so the memory grew with the number of files read (0.4 GB
+    for the default world's 18). dask reads whole chunks once per block: a cache does not help.
+    """
+    import netCDF4
+
+    size, nelems, preemption = netCDF4.get_chunk_cache()
+    netCDF4.set_chunk_cache(min(size, NETCDF_CHUNK_CACHE_BYTES), nelems, preemption)
+    try:
+        yield
+    finally:
+        netCDF4.set_chunk_cache(size, nelems, preemption)
+
+
+def open_netcdf(path: Path) -> xr.Dataset:
+    """One netCDF file, lazily (no dask yet), times decoded where they can be, timedeltas
+    left numeric."""
+    check_netcdf3_size(path)
+    kwargs: dict = {"engine": "netcdf4", "decode_timedelta": False, "cache": False}
+    with small_chunk_cache():
+        try:
+            return xr.open_dataset(path, **kwargs)
+        except ValueError:  # times it cannot decode: open undecoded to say what it is
+            return xr.open_dataset(path, decode_times=False, **kwargs)
