@@ -80,6 +80,50 @@ def open_dataset_any(
     return open_one(path, None, require=require, check=check)
 
 
+def _runs_from_steps(
+    parts: list[tuple[Path, xr.Dataset]], source: str
+) -> list[tuple[Path, xr.Dataset]]:
+    """Forecast files of the same init times (one file per step, as GFS and ECMWF open data
+    serve them) joined along ``step``; each run once, named by its first file."""
+    runs: dict[tuple, list[tuple[Path, xr.Dataset]]] = {}
+    for path, ds in parts:
+        runs.setdefault(tuple(ds["init"].values), []).append((path, ds))
+    joined = []
+    for files in runs.values():
+        if len(files) == 1:
+            joined.append(files[0])
+            continue
+        files.sort(key=lambda item: item[1]["step"].values[0])
+        seen: dict = {}
+        for path, ds in files:
+            for value in ds["step"].values:
+                if value in seen:
+                    hours = value / np.timedelta64(1, "h")
+                    raise DataError(
+                        f"{path}: duplicated step {hours:g} h of init "
+                        f"{np.datetime_as_string(ds['init'].values[0], unit='m')} "
+                        f"(also in {seen[value]})"
+                    )
+                seen[value] = path
+        try:
+            ds = xr.concat(
+                [ds for _, ds in files],
+                dim="step",
+                join="exact",
+                data_vars="minimal",
+                coords="minimal",
+                combine_attrs="drop_conflicts",
+            )
+        except ValueError as err:
+            raise DataError(
+                f"{source}: the step files {[str(p) for p, _ in files[:2]]}... of one run have "
+                f"different grids or levels: {err}"
+            ) from None
+        ds.attrs["step_files"] = len(files)
+        joined.append((files[0][0], ds))
+    return joined
+
+
 def _combine(parts: list[tuple[Path, xr.Dataset]], lead: str, source: str) -> xr.Dataset:
     """Concatenate files along ``lead`` (time or init) and merge files of other variables."""
     synthetic = {bool(ds.attrs.get("synthetic")) for _, ds in parts}
@@ -91,6 +135,8 @@ def _combine(parts: list[tuple[Path, xr.Dataset]], lead: str, source: str) -> xr
         groups.setdefault(frozenset(ds.data_vars), []).append((path, ds))
     merged = []
     for group in groups.values():
+        if lead == "init":
+            group = _runs_from_steps(group, source)
         group.sort(key=lambda item: item[1][lead].values[0])
         seen: dict = {}
         for path, ds in group:
@@ -138,17 +184,18 @@ def _open_many(paths_or_glob, kind: str, require: Sequence[str], check: bool) ->
     for path in paths:
         file_kind, ds = open_one(path, None, require=(), check=False)
         if file_kind != kind:
-            if kind == "forecast" and file_kind == "analysis" and "time" in ds.dims:
-                raise DataError(
-                    f"{path}: is an analysis (no forecast step axis); expected a "
-                    "forecast with init and step dims"
-                )
             if kind == "analysis":
                 raise DataError(
                     f"{path}: is a forecast (init and step dims); expected an "
                     "analysis with a time dim"
                 )
-            _, ds = open_one(path, kind, require=(), check=False)
+            try:  # a step-0 file of a run (GFS f000) reads as a forecast
+                _, ds = open_one(path, kind, require=(), check=False)
+            except DataError:
+                raise DataError(
+                    f"{path}: is an analysis (no forecast step axis); expected a "
+                    "forecast with init and step dims"
+                ) from None
         if check:
             check_values(ds, path)
         parts.append((path, ds))
