@@ -23,7 +23,16 @@ REMOVAL_REASONS = ("missing", "qc_flagged", "dropout", "not_ascending", "descent
 its previous fix (telemetry or GPS dropout); the altitude is not above the highest level so
 far; the row follows the highest level (descent after burst)."""
 
-FORMATS = ("arm", "wyoming", "igra2-raw", "igra2-derived", "raob", "cf-trajectory")
+FORMATS = (
+    "arm",
+    "wyoming",
+    "wyoming-csv",
+    "igra2-raw",
+    "igra2-derived",
+    "raob",
+    "cf-trajectory",
+    "bufr-temp",
+)
 
 
 @dataclass(frozen=True)
@@ -226,6 +235,38 @@ def build(
         filled=filled,
         positions=positions,
     )
+
+
+def read_records(path: Path, records, read_one, skipped: list[str] | None) -> list[Sounding]:
+    """The soundings of a multi-record file: ``read_one(record)`` for each (label, record) of
+    ``records``; a record that raises DataError is left out and named with why in ``skipped``
+    (when given). DataError if no record is good."""
+    soundings: list[Sounding] = []
+    bad: list[str] = []
+    for label, record in records:
+        try:
+            soundings.append(read_one(record))
+        except DataError as err:
+            bad.append(f"{label}: {str(err).removeprefix(f'{path}: ')}")
+    if not soundings:
+        first = f" ({bad[0]})" if bad else ""
+        raise DataError(f"{path}: no usable sounding in {len(bad)} records{first}")
+    if skipped is not None:
+        skipped += bad
+    return soundings
+
+
+def heights_from_pressure(height_m, pressure_pa) -> np.ndarray:
+    """``height_m`` with its holes filled log-linearly in pressure from the levels that have
+    both (inside their range; NaN elsewhere). [m, Pa]"""
+    z, p = np.asarray(height_m, np.float64).copy(), np.asarray(pressure_pa, np.float64)
+    known = np.isfinite(z) & np.isfinite(p) & (p > 0)
+    hole = ~np.isfinite(z) & np.isfinite(p) & (p > 0)
+    if known.sum() >= 2 and hole.any():
+        order = np.argsort(-p[known])
+        lnp = -np.log(p[known][order])
+        z[hole] = np.interp(-np.log(p[hole]), lnp, z[known][order], left=np.nan, right=np.nan)
+    return z
 
 
 def read_text(path: Path) -> str:

@@ -10,7 +10,14 @@ import numpy as np
 from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.errors import DataError
 from pipeline.io.conventions import ZERO_CELSIUS_K
-from pipeline.io.soundings.core import Sounding, build, read_text, wind_components, with_wind_track
+from pipeline.io.soundings.core import (
+    Sounding,
+    build,
+    read_records,
+    read_text,
+    wind_components,
+    with_wind_track,
+)
 
 ELAPSED = "reconstructed from the reported winds over the elapsed times (IGRA2 ETIME)"
 """How the positions of an IGRA2 raw sounding are obtained (it reports none)."""
@@ -90,7 +97,9 @@ def _igra_values(path: Path, data: list[str], spec: dict[str, tuple[int, int]], 
     return out, qc
 
 
-def read_igra2(path: str | Path, text: str | None = None) -> list[Sounding]:
+def read_igra2(
+    path: str | Path, text: str | None = None, skipped: list[str] | None = None
+) -> list[Sounding]:
     """Every sounding of an IGRA2 station file, raw (``-data.txt``) or derived (``-drvd.txt``)
     (``text``: its content, already read, e.g. from NCEI's zip; ``path`` then names it).
 
@@ -98,79 +107,81 @@ def read_igra2(path: str | Path, text: str | None = None) -> list[Sounding]:
     [Pa], reported/calculated GPH [m], TEMP [K x 10], UWND, VWND [m s-1 x 10]. -9999 is
     missing; -8888 (raw) marks a value removed by IGRA's quality control. A raw sounding with
     elapsed times (ETIME) and a station position gets a track reconstructed from its winds.
+    A bad sounding (cut, unreadable, no usable level) is left out and named in ``skipped``.
     """
     path = Path(path)
     text = read_text(path) if text is None else text
     blocks = _igra_block(path, text.replace("\r", "").split("\n"))
     if not blocks:
         raise DataError(f"{path}: no IGRA2 header line (starting with '#')")
-    soundings = []
-    for header, data in blocks:
-        derived = len(header.rstrip()) > 80  # the derived header carries indices to col 157
-        head = {k: _igra_int(header, s) for k, s in _IGRA_RAW_HEADER.items() if k != "id"}
-        station = header[1:12].strip()
-        if None in (head["year"], head["month"], head["day"]):
-            raise DataError(f"{path}: IGRA2 header {header.rstrip()!r}: no date in columns 14-23")
-        hour = head["hour"] if head["hour"] not in (None, 99) else 0
-        nominal = np.datetime64(
-            f"{head['year']:04d}-{head['month']:02d}-{head['day']:02d}", "ns"
-        ) + np.timedelta64(hour, "h")
-        launch = nominal
-        rel = head["reltime"]
-        if rel is not None and rel != 9999 and rel // 100 != 99:
-            minute = rel % 100 if rel % 100 != 99 else 0
-            launch = nominal.astype("datetime64[D]").astype("datetime64[ns]") + np.timedelta64(
-                rel // 100 * 60 + minute, "m"
-            )
-            if launch - nominal > np.timedelta64(12, "h"):  # released the evening before
-                launch -= np.timedelta64(1, "D")
-        if head["numlev"] is not None and head["numlev"] != len(data):
-            raise DataError(
-                f"{path}: IGRA2 sounding {station} {head['year']}-{head['month']:02d}-"
-                f"{head['day']:02d}: header says {head['numlev']} levels, found "
-                f"{len(data)} (truncated file?)"
-            )
-        if derived:
-            cols, qc = _igra_values(
-                path, data, _IGRA_DERIVED_DATA, {"temp": 0.1, "uwnd": 0.1, "vwnd": 0.1}
-            )
-            height = np.where(np.isfinite(cols["repgph"]), cols["repgph"], cols["calcgph"])
-            columns = {
-                "altitude_m": geometric_altitude_m(height),
-                "pressure_pa": cols["press"],
-                "temperature_k": cols["temp"],
-                "u": cols["uwnd"],
-                "v": cols["vwnd"],
-            }
-            flagged = qc["uwnd"] | qc["vwnd"] | (qc["repgph"] & ~np.isfinite(height))
-            lat = lon = None
-        else:
-            cols, qc = _igra_values(path, data, _IGRA_RAW_DATA, {"temp": 0.1, "wspd": 0.1})
-            u, v = wind_components(cols["wdir"], cols["wspd"])
-            columns = {
-                "altitude_m": geometric_altitude_m(cols["gph"]),
-                "pressure_pa": cols["press"],
-                "temperature_k": cols["temp"] + ZERO_CELSIUS_K,
-                "u": u,
-                "v": v,
-            }
-            flagged = qc["gph"] | qc["wdir"] | qc["wspd"]
-            lat = head["lat"] / 1e4 if head["lat"] is not None else None
-            lon = head["lon"] / 1e4 if head["lon"] is not None else None
-        fmt = "igra2-derived" if derived else "igra2-raw"
-        sounding = build(
-            path,
-            fmt,
-            columns,
-            station=station,
-            launch_time=launch,
-            station_lat=lat,
-            station_lon=lon,
-            flagged=flagged,
+    records = [(f"sounding {h[1:24].strip()}", (h, data)) for h, data in blocks]
+    return read_records(path, records, lambda block: _sounding(path, *block), skipped)
+
+
+def _sounding(path: Path, header: str, data: list[str]) -> Sounding:
+    """One IGRA2 sounding from its header line and level lines."""
+    derived = len(header.rstrip()) > 80  # the derived header carries indices to col 157
+    head = {k: _igra_int(header, s) for k, s in _IGRA_RAW_HEADER.items() if k != "id"}
+    station = header[1:12].strip()
+    if None in (head["year"], head["month"], head["day"]):
+        raise DataError(f"{path}: IGRA2 header {header.rstrip()!r}: no date in columns 14-23")
+    hour = head["hour"] if head["hour"] not in (None, 99) else 0
+    nominal = np.datetime64(
+        f"{head['year']:04d}-{head['month']:02d}-{head['day']:02d}", "ns"
+    ) + np.timedelta64(hour, "h")
+    launch = nominal
+    rel = head["reltime"]
+    if rel is not None and rel != 9999 and rel // 100 != 99:
+        minute = rel % 100 if rel % 100 != 99 else 0
+        launch = nominal.astype("datetime64[D]").astype("datetime64[ns]") + np.timedelta64(
+            rel // 100 * 60 + minute, "m"
         )
-        if not derived:  # ETIME is MMMSS: minutes and seconds since release
-            etime = cols["etime"]
-            elapsed = etime // 100 * 60 + etime % 100
-            sounding = with_wind_track(sounding, columns["altitude_m"], elapsed, ELAPSED)
-        soundings.append(sounding)
-    return soundings
+        if launch - nominal > np.timedelta64(12, "h"):  # released the evening before
+            launch -= np.timedelta64(1, "D")
+    if head["numlev"] is not None and head["numlev"] != len(data):
+        raise DataError(
+            f"{path}: header says {head['numlev']} levels, found {len(data)} (cut short)"
+        )
+    if derived:
+        cols, qc = _igra_values(
+            path, data, _IGRA_DERIVED_DATA, {"temp": 0.1, "uwnd": 0.1, "vwnd": 0.1}
+        )
+        height = np.where(np.isfinite(cols["repgph"]), cols["repgph"], cols["calcgph"])
+        columns = {
+            "altitude_m": geometric_altitude_m(height),
+            "pressure_pa": cols["press"],
+            "temperature_k": cols["temp"],
+            "u": cols["uwnd"],
+            "v": cols["vwnd"],
+        }
+        flagged = qc["uwnd"] | qc["vwnd"] | (qc["repgph"] & ~np.isfinite(height))
+        lat = lon = None
+    else:
+        cols, qc = _igra_values(path, data, _IGRA_RAW_DATA, {"temp": 0.1, "wspd": 0.1})
+        u, v = wind_components(cols["wdir"], cols["wspd"])
+        columns = {
+            "altitude_m": geometric_altitude_m(cols["gph"]),
+            "pressure_pa": cols["press"],
+            "temperature_k": cols["temp"] + ZERO_CELSIUS_K,
+            "u": u,
+            "v": v,
+        }
+        flagged = qc["gph"] | qc["wdir"] | qc["wspd"]
+        lat = head["lat"] / 1e4 if head["lat"] is not None else None
+        lon = head["lon"] / 1e4 if head["lon"] is not None else None
+    fmt = "igra2-derived" if derived else "igra2-raw"
+    sounding = build(
+        path,
+        fmt,
+        columns,
+        station=station,
+        launch_time=launch,
+        station_lat=lat,
+        station_lon=lon,
+        flagged=flagged,
+    )
+    if not derived:  # ETIME is MMMSS: minutes and seconds since release
+        etime = cols["etime"]
+        elapsed = etime // 100 * 60 + etime % 100
+        sounding = with_wind_track(sounding, columns["altitude_m"], elapsed, ELAPSED)
+    return sounding

@@ -23,9 +23,14 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.atmosphere.standard import geometric_altitude_m
-from pipeline.errors import DataError
 from pipeline.io.conventions import epoch_of, to_si
-from pipeline.io.soundings.core import Sounding, build, open_netcdf, wind_components
+from pipeline.io.soundings.core import (
+    Sounding,
+    build,
+    open_netcdf,
+    read_records,
+    wind_components,
+)
 
 NEEDED = ("staLat", "staLon", "synTime", "prMan", "htMan", "tpMan", "wdMan", "wsMan")
 """Variables every RAOB file has."""
@@ -156,26 +161,18 @@ def read_raob(path: str | Path, skipped: list[str] | None = None) -> list[Soundi
             [str(int(x)) for x in np.ma.filled(nc.variables[wmo][:], 0)] if wmo else [""] * len(lat)
         )
         names_ = _text(nc, "staName")
-    soundings: list[Sounding] = []
-    errors: list[str] = []
-    for i in range(len(lat)):
-        station = " ".join(x for x in (ids[i], names_[i]) if x and x != "0")
-        try:
-            soundings.append(
-                build(
-                    path,
-                    "raob",
-                    _record_columns(levels, i),
-                    station=station or path.stem,
-                    launch_time=None if np.isnat(launch[i]) else launch[i],
-                    station_lat=float(lat[i]) if np.isfinite(lat[i]) else None,
-                    station_lon=float(lon[i]) if np.isfinite(lon[i]) else None,
-                )
-            )
-        except DataError as err:
-            errors.append(f"record {i} ({station}): {err}")
-    if not soundings:
-        raise DataError(f"{path}: no usable sounding in {len(lat)} records ({errors[0]})")
-    if skipped is not None:
-        skipped += errors
-    return soundings
+    stations = [" ".join(x for x in (ids[i], names_[i]) if x and x != "0") for i in range(len(lat))]
+
+    def record(i: int) -> Sounding:
+        return build(
+            path,
+            "raob",
+            _record_columns(levels, i),
+            station=stations[i] or path.stem,
+            launch_time=None if np.isnat(launch[i]) else launch[i],
+            station_lat=float(lat[i]) if np.isfinite(lat[i]) else None,
+            station_lon=float(lon[i]) if np.isfinite(lon[i]) else None,
+        )
+
+    records = [(f"record {i} ({stations[i]})", i) for i in range(len(lat))]
+    return read_records(path, records, record, skipped)
