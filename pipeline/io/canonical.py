@@ -34,6 +34,7 @@ from pipeline.io.recognise import (
     step_timedelta,
     units_of,
 )
+from pipeline.io.soundings.detect import KINDS as SOUNDING_KINDS
 
 CHUNK_BYTES = 64 * 2**20
 """Target size of one dask chunk along the time (init) axis [bytes]."""
@@ -91,6 +92,14 @@ def canonicalize(
         for k, c in raw.variables.items()  # netCDF scalars without `coordinates` are data vars
         if c.ndim == 0 and axis_of(raw, str(k)) in ("time", "init", "step")
     }
+    if "level" in axes and not {"lat", "lon"} <= set(axes):
+        positions = [str(k) for k in raw.variables if axis_of(raw, str(k)) in ("lat", "lon")]
+        if positions:
+            raise DataError(
+                f"{path}: a point profile (positions {positions} without a lat x lon grid; "
+                f"dims {tuple(first.dims)}): gridded analyses and forecasts need u, v, t, z on "
+                f"a grid of at least 2 x 2 points; a sounding needs one of: {SOUNDING_KINDS}"
+            )
     for axis in ("lat", "lon", "level"):
         if axis not in axes:
             raise DataError(

@@ -298,9 +298,6 @@ def open_grib(path: Path) -> xr.Dataset:
         },
     )
     ds = ds.squeeze([d for d in ("time", "step") if ds.sizes[d] == 1])
-    ds.attrs = {
-        "dropped": "; ".join(notes),
-        "skipped": "; ".join(bad),
-        "not_read": ", ".join(others[:12]),
-    }
+    attrs = {"dropped": "; ".join(notes), "skipped": "; ".join(bad), "not_read": ", ".join(others)}
+    ds.attrs = {k: v for k, v in attrs.items() if v}
     return ds

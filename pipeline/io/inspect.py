@@ -1,9 +1,10 @@
 """`balloon-pipeline inspect FILE... [--config C]`: what the readers make of each file.
 
-Users run it on their archives before a long job. For each file it prints the kind
-(analysis, forecast, radiosonde), a SYNTHETIC label, the variables with their units (canonical
-and as stored), the levels [hPa], the region (ranges, spacing) and the times or init times
-and steps; with ``--config`` it also checks that the region holds the launch base.
+For each file: the kind (analysis, forecast, radiosonde and its format), a SYNTHETIC label,
+the variables with their units (canonical and as stored), the levels [hPa], the region, the
+times or init times and steps, the records or messages left out and why, and what a file
+the readers know lacks for which use; with ``--config`` whether the region holds the launch
+base. A glob of forecast files also shows the runs they assemble into.
 
 Errors: every file is inspected; a bad file's one-line error is printed (stderr) and the
 others are still described. The command then ends with exit 2: with one bad file its own
@@ -22,9 +23,25 @@ import numpy as np
 import xarray as xr
 
 from pipeline.errors import DataError, InputError
-from pipeline.io.readers import check_region, expand_paths, grid_spacing_deg, open_dataset_any
+from pipeline.io.readers import (
+    KINDS_READ,
+    check_region,
+    expand_paths,
+    grid_spacing_deg,
+    open_dataset_any,
+    open_forecast,
+)
 from pipeline.io.soundings import detect_format, path_length_m, read_soundings
 from pipeline.report import Reporter
+
+
+class Unusable(DataError):
+    """A file the readers read but the stages cannot use; ``description`` says what it is."""
+
+    def __init__(self, message: str, description: str):
+        super().__init__(message)
+        self.description = description
+
 
 MAX_LISTED = 12
 """Coordinates with more values than this are shown as first..last."""
@@ -85,17 +102,42 @@ def describe_gridded(path: Path, site=None) -> str:
         steps = ds["step"].values / np.timedelta64(1, "h")
         lines.append("  init times: " + _times(ds["init"].values))
         lines.append("  steps [h]: " + _axis(steps))
+    if ds.attrs.get("skipped"):
+        lines.append(f"  damaged, left out: {ds.attrs['skipped']}")
+    if ds.attrs.get("not_read"):
+        lines.append(f"  other fields (not read): {ds.attrs['not_read']}")
+    lacking = unusable_because(ds)
+    if lacking:
+        lines.append(f"  not usable: {lacking}")
+        raise Unusable(f"{path}: not usable: {lacking}", "\n".join(lines))
     if site is not None:
         check_region(ds, site.lat, site.lon, path)
         lines.append(f"  launch base {site.name} ({site.lat:g}, {site.lon:g}): inside the region")
     return "\n".join(lines)
 
 
+def unusable_because(ds: xr.Dataset) -> str:
+    """What a canonical dataset lacks for the stages (build-db, optimize, verify-sounding
+    interpolate in a column of pressure levels and bilinearly in lat/lon); "" if nothing."""
+    short = [
+        f"{ds.sizes[dim]} {what}"
+        for dim, what in (("level", "pressure level"), ("lat", "latitude"), ("lon", "longitude"))
+        if ds.sizes[dim] < 2
+    ]
+    if not short:
+        return ""
+    return (
+        f"{', '.join(short)}: build-db, optimize and verify-sounding need at least 2 pressure "
+        "levels and a grid of at least 2 x 2 points"
+    )
+
+
 def describe_sounding(path: str | Path) -> str | None:
     """One-paragraph description of a sounding file for `inspect`, or None if not a sounding."""
     if detect_format(path) is None:
         return None
-    soundings = read_soundings(path)
+    skipped: list[str] = []
+    soundings = read_soundings(path, skipped)
     s = soundings[0]
     p = s.profile
     removed = ", ".join(f"{k} {v}" for k, v in s.removed.items() if v) or "none"
@@ -116,6 +158,11 @@ def describe_sounding(path: str | Path) -> str | None:
         f"max wind {np.hypot(p.u, p.v).max():.1f} m/s; removed: {removed}"
         + (f"; filled p/T {s.filled}" if s.filled else ""),
     ]
+    if skipped:
+        shown = "; ".join(skipped[:3]) + (
+            f"; ... ({len(skipped) - 3} more)" if len(skipped) > 3 else ""
+        )
+        lines.append(f"  bad records left out: {len(skipped)}: {shown}")
     if s.track is not None:
         t = s.track
         dur = (t.time[-1] - t.time[0]) / np.timedelta64(1, "s")
@@ -144,7 +191,29 @@ def describe(path: Path, site=None) -> str:
         text = describer(path, site)
         if text is not None:
             return text
-    raise DataError(f"{path}: no reader recognises this file")
+    raise DataError(f"{path}: no reader recognises this file; {KINDS_READ}")
+
+
+def describe_runs(item: str, paths: list[Path]) -> str | None:
+    """The forecast runs the gridded files of a glob assemble into, or None when they are not
+    forecasts (an analysis glob, radiosondes)."""
+    gridded = [p for p in paths if detect_format(p) is None]
+    if len(gridded) < 2:
+        return None
+    try:
+        ds = open_forecast(gridded, check=False)
+    except DataError as err:
+        if "is an analysis" in str(err):
+            return None
+        raise
+    inits = np.datetime_as_string(ds["init"].values, unit="m")
+    steps = ds["step"].values / np.timedelta64(1, "h")
+    complete = ds["u"].isel(level=0, lat=0, lon=0).notnull().values
+    lines = [f"{item}: {len(gridded)} files -> {len(inits)} forecast run(s)"]
+    for i, init in enumerate(inits):
+        have = steps[complete[i]]
+        lines.append(f"  run {init}: steps [h] {_axis(have)}")
+    return "\n".join(lines)
 
 
 def run(files, rep: Reporter, config_path: str | None = None) -> list[Path]:
@@ -155,18 +224,29 @@ def run(files, rep: Reporter, config_path: str | None = None) -> list[Path]:
 
         site = load_config(config_path).site
     errors: list[InputError] = []
-    paths: list[Path] = []
+    groups: list[tuple[str, list[Path]]] = []
     for item in files:
         try:
-            paths += expand_paths(item)
+            groups.append((str(item), expand_paths(item)))
         except InputError as err:
             errors.append(err)
-    total = len(paths) + len(errors)
-    for path in paths:
+    total = sum(len(paths) for _, paths in groups) + len(errors)
+    for item, paths in groups:
+        for path in paths:
+            try:
+                rep.result(describe(path, site))
+            except Unusable as err:
+                rep.result(err.description)
+                errors.append(err)
+            except InputError as err:
+                errors.append(err)
         try:
-            rep.result(describe(path, site))
+            runs = describe_runs(item, paths) if len(paths) > 1 else None
         except InputError as err:
             errors.append(err)
+            continue
+        if runs is not None:
+            rep.result(runs)
     if len(errors) == 1:
         raise errors[0]
     if errors:

@@ -200,6 +200,11 @@ def _open_many(paths_or_glob, kind: str, require: Sequence[str], check: bool) ->
             check_values(ds, path)
         parts.append((path, ds))
     ds = _combine(parts, "time" if kind == "analysis" else "init", source)
+    damaged = [
+        f"{path}: {part.attrs['skipped']}" for path, part in parts if "skipped" in part.attrs
+    ]
+    if damaged:
+        ds.attrs["damaged"] = "; ".join(damaged)  # the messages each file's reader left out
     require_variables(source, require, list(ds.data_vars), list(ds.data_vars))
     ds.attrs["source_files"] = source  # what later read errors name
     return ds

@@ -558,9 +558,14 @@ def run(cfg, rep, sounding=None, wind: str = "forecast", lead: int | None = None
     written: list[Path] = []
     results: list[Verification] = []
     skipped: dict[str, str] = {}
+    bad_records: list[str] = []
     for path in rep.progress(files, label="verify-sounding"):
         try:
-            s = open_sounding(path)
+            bad: list[str] = []
+            s = open_sounding(path, skipped=bad)
+            for why in bad:
+                rep.warn(f"{path}: bad record left out: {why}")
+            bad_records += [f"{path}: {why}" for why in bad]
             if s.track is None:
                 raise DataError(
                     f"{path}: {s.format} sounding has no positions (no GPS track); "
@@ -602,6 +607,11 @@ def run(cfg, rep, sounding=None, wind: str = "forecast", lead: int | None = None
         timing_s=time.monotonic() - t_start,
         inputs=describe_inputs([r.sounding.path for r in results]),
         skipped=skipped,
-        extra={"wind": wind, "lead_h": lead, "season_skipped": season_skipped},
+        extra={
+            "wind": wind,
+            "lead_h": lead,
+            "season_skipped": season_skipped,
+            "bad_records": bad_records,
+        },
     )
     return written

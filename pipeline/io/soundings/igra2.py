@@ -114,7 +114,7 @@ def read_igra2(
     blocks = _igra_block(path, text.replace("\r", "").split("\n"))
     if not blocks:
         raise DataError(f"{path}: no IGRA2 header line (starting with '#')")
-    records = [(f"sounding {h[1:24].strip()}", (h, data)) for h, data in blocks]
+    records = [(f"sounding {h[1:26].strip()}", (h, data)) for h, data in blocks]
     return read_records(path, records, lambda block: _sounding(path, *block), skipped)
 
 
