@@ -39,27 +39,19 @@ from urllib.parse import quote
 import numpy as np
 import pandas as pd
 
-from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.days import all_days, launch_time
 from pipeline.errors import ConfigError, DataError, InputError
 from pipeline.fetch.download import Downloader, NotFound
 from pipeline.io.atomic import remove_temporaries, write_netcdf_atomic
 from pipeline.io.conventions import ZERO_CELSIUS_K
 from pipeline.io.manifest import update_manifest
-from pipeline.io.soundings import Sounding, read_igra2, sounding_dataset, wind_components
-from pipeline.io.soundings.core import build, with_wind_track
-
-NOMINAL_ASCENT_M_S = 5.0
-"""Ascent rate assumed where a source gives no elapsed times (a radiosonde's usual). [m s-1]"""
+from pipeline.io.soundings import Sounding, read_igra2, sounding_dataset
+from pipeline.io.soundings.wyoming import sounding_from_levels
 
 LICENCES = {
     "igra2": "IGRA v2, NOAA NCEI (public domain); cite doi:10.7289/V5X63K0Q",
     "wyoming": "University of Wyoming, Department of Atmospheric Science, upper-air archive",
 }
-NOMINAL = (
-    f"reconstructed from the reported winds over a nominal {NOMINAL_ASCENT_M_S:g} m/s ascent "
-    "(the source gives no elapsed times)"
-)
 SYNOPTIC_STEP_H = 6
 """Wyoming ascents are asked for at the synoptic hours 00, 06, 12, 18 UTC. [h]"""
 RELEASE_BEFORE_NOMINAL = np.timedelta64(90, "m")
@@ -176,35 +168,19 @@ def wyoming_sounding(cfg, station: str, when: np.datetime64, dl: Downloader) -> 
         return None
     except (ValueError, KeyError) as err:  # pandas on an answer that is not the CSV
         raise DataError(f"Wyoming {url}: not a TEXT:CSV ascent ({err})") from None
-    u, v = wind_components(df["direction"].to_numpy(float), df["speed"].to_numpy(float))
-    times = df["time"].to_numpy("datetime64[ns]")
-    lat, lon = df["latitude"].to_numpy(float), df["longitude"].to_numpy(float)
-    columns = {
-        "altitude_m": geometric_altitude_m(df["height"].to_numpy(float)),
-        "pressure_pa": df["pressure"].to_numpy(float) * 100.0,
-        "temperature_k": df["temperature"].to_numpy(float) + ZERO_CELSIUS_K,
-        "u": u,
-        "v": v,
+    levels = {
+        "time": df["time"].to_numpy("datetime64[ns]"),
+        "latitude": df["latitude"].to_numpy(float),
+        "longitude": df["longitude"].to_numpy(float),
+        "pressure": df["pressure"].to_numpy(float) * 100.0,
+        "height": df["height"].to_numpy(float),
+        "temperature": df["temperature"].to_numpy(float) + ZERO_CELSIUS_K,
+        "direction": df["direction"].to_numpy(float),
+        "speed": df["speed"].to_numpy(float),
     }
-    moved = bool(np.any(np.diff(lat) != 0) or np.any(np.diff(lon) != 0))
-    measured = moved and bool(np.any(np.diff(times)))
-    if measured:
-        columns |= {"time_s": (times - times[0]) / np.timedelta64(1, "s"), "lat": lat, "lon": lon}
     stamp = pd.Timestamp(when).strftime("%Y-%m-%d %H:%M:%S")
-    s = build(
-        Path(f"sounding?type=TEXT:CSV&datetime={stamp}&id={station}"),
-        "wyoming",
-        columns,
-        station=station,
-        launch_time=times[0],
-        station_lat=float(lat[0]),
-        station_lon=float(lon[0]),
-        time0=times[0],
-    )
-    if measured:
-        return s
-    nominal = (columns["altitude_m"] - np.nanmin(columns["altitude_m"])) / NOMINAL_ASCENT_M_S
-    return with_wind_track(s, columns["altitude_m"], nominal, NOMINAL)
+    path = Path(f"sounding?type=TEXT:CSV&datetime={stamp}&id={station}")
+    return sounding_from_levels(path, station, levels, fmt="wyoming")
 
 
 def _nearest(soundings: list[Sounding], launch: np.datetime64, tolerance: np.timedelta64):

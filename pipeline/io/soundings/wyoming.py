@@ -23,11 +23,11 @@ from pipeline.io.soundings.core import (
 )
 
 NOMINAL_ASCENT_M_S = 5.0
-"""Ascent rate of the wind-reconstructed track of an ascent without measured positions. [m s-1]"""
+"""Ascent rate assumed where a source gives no elapsed times (a radiosonde's usual). [m s-1]"""
 
 NOMINAL = (
     f"reconstructed from the reported winds over a nominal {NOMINAL_ASCENT_M_S:g} m/s ascent "
-    "(the ascent reports no positions of its own)"
+    "(the source gives no elapsed times)"
 )
 """How the positions of a Wyoming ascent without its own positions are obtained."""
 
