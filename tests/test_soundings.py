@@ -372,8 +372,107 @@ def test_igra2_truncated(tmp_path):
         + _igra_raw_level(0, 96500, 357, 214, 270, 30)
         + "\n"
     )
-    with pytest.raises(DataError, match="header says 5 levels, found 1"):
+    with pytest.raises(DataError, match="no usable sounding in 1 records .*header says 5 levels"):
         open_sounding(path)
+
+
+def test_igra2_cut_last_record_keeps_the_others(tmp_path):
+    """A station file whose last sounding is cut: the complete ones are read, the cut one is
+    named with why."""
+    good = [
+        _igra_raw_level(0, 96500, 357, 214, 270, 30),
+        _igra_raw_level(600, 85000, 1480, 120, 250, 100),
+        _igra_raw_level(1500, 50000, 5600, -200, 260, 250),
+    ]
+    path = tmp_path / "USM00072357-data.txt"
+    path.write_text(
+        "\n".join(
+            [
+                _igra_raw_header("USM00072357", 1999, 5, 4, 0, 2315, 3, 351800, -974400),
+                *good,
+                _igra_raw_header("USM00072357", 1999, 5, 4, 12, 1115, 3, 351800, -974400),
+                *good,
+                _igra_raw_header("USM00072357", 1999, 5, 5, 0, 2315, 3, 351800, -974400),
+                good[0],
+            ]
+        )
+        + "\n"
+    )
+    skipped: list[str] = []
+    soundings = read_soundings(path, skipped)
+    assert [str(s.launch_time)[:13] for s in soundings] == ["1999-05-03T23", "1999-05-04T11"]
+    assert skipped == [
+        "sounding USM00072357 1999 05 05 00: header says 3 levels, found 1 (cut short)"
+    ]
+
+
+def test_igra2_derived_real_cut_file(real_samples):
+    """The real derived-format station file, whose last record is cut."""
+    path = real_samples / "soundings" / "USM00070026-drvd.txt"
+    skipped: list[str] = []
+    soundings = read_soundings(path, skipped)
+    assert len(soundings) >= 1 and all(s.format == "igra2-derived" for s in soundings)
+    assert len(skipped) == 1 and "header says 92 levels, found 0 (cut short)" in skipped[0]
+    assert "bad records left out: 1: sounding USM00070026 2014 09 11 00" in describe_sounding(path)
+
+
+def test_wyoming_csv_real_file(real_samples):
+    """Wyoming TEXT:CSV as downloaded: units from the header, the station's position on every
+    level (not moving), so the track is rebuilt from the winds."""
+    path = real_samples / "soundings" / "OUN_72357_2023-05-22_12Z.csv"
+    assert detect_format(path) == "wyoming-csv"
+    (s,) = read_soundings(path)
+    p = s.profile
+    assert s.launch_time == np.datetime64("2023-05-22T11:04", "ns")
+    assert (s.station_lat, s.station_lon) == (35.18, -97.44)
+    assert p.pressure_pa[0] == 97700.0 and p.temperature_k[0] == pytest.approx(285.95)
+    u, v = wind_components(145.0, 5.2)  # the second row: from 145 deg at 5.2 m/s
+    assert (p.u[1], p.v[1]) == (pytest.approx(u), pytest.approx(v))
+    assert s.removed["missing"] == 1  # the top row has no wind
+    assert s.track is not None and s.positions.startswith("reconstructed from the reported winds")
+
+
+def test_wyoming_csv_positions_are_the_track(tmp_path):
+    rows = [
+        "2024-01-20 05:30:00,9.7000,39.9000, 1000.0,  100, 15.0, 270, 5.0",
+        "2024-01-20 05:35:00,9.7100,39.9010,  850.0, 1500,  5.0, 270, 10.0",
+        "2024-01-20 05:45:00,9.7400,39.9030,  500.0, 5600,-20.0, 260, 20.0",
+    ]
+    path = tmp_path / "LIEE.csv"
+    path.write_text(
+        "time,longitude,latitude,pressure_hPa,geopotential height_m,temperature_C,"
+        "wind direction_degree,wind speed_knot\n" + "\n".join(rows) + "\n"
+    )
+    (s,) = read_soundings(path)
+    assert s.positions == "measured"
+    np.testing.assert_allclose(s.track.lon, [9.70, 9.71, 9.74])
+    assert (s.track.time[-1] - s.track.time[0]) == np.timedelta64(15, "m")
+    np.testing.assert_allclose(np.hypot(s.profile.u, s.profile.v), [5 * KT, 10 * KT, 20 * KT])
+
+
+def test_cf_sounding_altitude_units_with_a_qualifier(tmp_path):
+    """Altitude units followed by a qualifier, as several observing networks write them."""
+    from pipeline.io.soundings import sounding_dataset
+
+    (s,) = read_soundings(tmp_path / _csv_sounding(tmp_path))
+    ds = sounding_dataset(s, {"station": "X"})
+    ds["alt"].attrs["units"] = "m above mean sea level"
+    ds["ua"].attrs["units"] = "knots"
+    ds.to_netcdf(tmp_path / "x.nc")
+    (back,) = read_soundings(tmp_path / "x.nc")
+    np.testing.assert_allclose(back.profile.altitude_m, s.profile.altitude_m)
+    np.testing.assert_allclose(back.profile.u, s.profile.u * KT)
+
+
+def _csv_sounding(folder: Path) -> str:
+    (folder / "s.csv").write_text(
+        "time,longitude,latitude,pressure_hPa,geopotential height_m,temperature_C,"
+        "wind direction_degree,wind speed_m/s\n"
+        "2024-01-20 05:30:00,9.70,39.900,1000.0,100,15.0,270,5.0\n"
+        "2024-01-20 05:35:00,9.71,39.901,850.0,1500,5.0,270,10.0\n"
+        "2024-01-20 05:45:00,9.74,39.903,500.0,5600,-20.0,260,20.0\n"
+    )
+    return "s.csv"
 
 
 def test_not_a_sounding(tmp_path, cli):
