@@ -318,3 +318,29 @@ def test_well_formed_file_of_another_kind(tmp_path, fmt, name):
     assert f"a well-formed {name} file of a kind not read here" in text
     assert "['obs_time', 'sea_salinity']" in text
     assert "NOAA/ESRL RAOB netCDF" in text and "GRIB" in text
+
+
+def test_point_profile_says_what_it_lacks(tmp_path):
+    """A point profile from a subset service (one position, levels, times): known variables
+    but no grid: the message says what gridded and sounding use need."""
+    import xarray as xr
+
+    levels = np.array([100000.0, 85000.0, 50000.0])
+    ds = xr.Dataset(
+        {
+            name: (("time", "isobaric"), np.ones((2, 3)), {"units": units})
+            for name, units in (("u", "m/s"), ("v", "m/s"), ("t", "K"), ("gh", "gpm"))
+        },
+        coords={
+            "time": np.array(["2024-01-01T00", "2024-01-01T06"], dtype="datetime64[ns]"),
+            "isobaric": ("isobaric", levels, {"units": "Pa"}),
+            "latitude": ((), 39.9, {"units": "degrees_north"}),
+            "longitude": ((), 9.7, {"units": "degrees_east"}),
+        },
+    )
+    ds.to_netcdf(tmp_path / "point.nc")
+    with pytest.raises(DataError) as err:
+        open_analysis(tmp_path / "point.nc")
+    text = str(err.value)
+    assert "point.nc: a point profile (positions ['latitude', 'longitude'] without a lat x" in text
+    assert "a grid of at least 2 x 2 points; a sounding needs one of: ARM sonde" in text
