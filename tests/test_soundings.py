@@ -254,6 +254,20 @@ def test_wyoming_html_and_convention(tmp_path):
     np.testing.assert_allclose(p.v, [0.0, 20 * KT, 0.0], atol=1e-9)
 
 
+def test_wyoming_page_of_several_ascents_keeps_the_good_ones(tmp_path):
+    second = WYOMING_HTML.replace("12Z 04 May 1999", "00Z 05 May 1999").replace(
+        "  925.0    706   18.6", "  925.0    706   1x.6"
+    )
+    third = WYOMING_HTML.replace("12Z 04 May 1999", "12Z 05 May 1999")
+    path = tmp_path / "oun.html"
+    path.write_text(WYOMING_HTML + second + third)
+    skipped: list[str] = []
+    first, last = read_soundings(path, skipped)
+    assert first.launch_time == np.datetime64("1999-05-04T12:00", "ns")
+    assert last.launch_time == np.datetime64("1999-05-05T12:00", "ns")
+    assert skipped == ["ascent 2 (line 20): row 27, column TEMP: expected a number, got '1x.6'"]
+
+
 def test_wind_components_convention():
     u, v = wind_components([0.0, 90.0, 180.0, 270.0], 10.0)
     np.testing.assert_allclose(u, [0, -10, 0, 10], atol=1e-12)

@@ -246,6 +246,8 @@ def run(cfg: Config, rep, **options) -> list[Path]:
     ana, fc = open_cached("analysis", a_paths), open_cached("forecast", f_paths)
     for ds, paths in ((ana, a_paths), (fc, f_paths)):
         check_region(ds, cfg.site.lat, cfg.site.lon, paths[0])
+        if "damaged" in ds.attrs:
+            rep.warn(f"build-db: damaged records left out: {ds.attrs['damaged']}")
     kept = _existing(out_path, build_hash, days, rep)
     todo = days if kept is None else days[~np.isin(days, kept["day"].values)]
     rep.info(
@@ -321,6 +323,7 @@ def run(cfg: Config, rep, **options) -> list[Path]:
             "days_computed": int(todo.size - len(skipped)),
             "days_kept": 0 if kept is None else int(kept.sizes["day"]),
             "left_data": left_counts,
+            "damaged_records": [ds.attrs["damaged"] for ds in (ana, fc) if "damaged" in ds.attrs],
         },
     )
     _report(rep, built.size, todo.size - len(skipped), skipped, left_counts)
