@@ -70,8 +70,8 @@ def canonicalize(
     ``kind=None`` decides from the file: a step axis (a dim, or a scalar step that is not zero)
     makes it a forecast. Variables of ``require`` must be present.
     """
-    found = {name: find_variable(raw, name, path) for name in VARIABLE_MAP}
-    found = {n: k for n, k in found.items() if k is not None}
+    raw_names = {name: find_variable(raw, name, path) for name in VARIABLE_MAP}
+    found = {n: k for n, k in raw_names.items() if k is not None}
     if not found:
         raise DataError(
             f"{path}: a well-formed {format_name(path)} file of a kind not read here: none of "
@@ -173,7 +173,7 @@ def canonicalize(
             raise DataError(
                 units_error(f"{path}: variable '{rawname}' ({name})", QUANTITY[name], units)
             )
-        time_axis = next((d for d in var.dims if rename[str(d)] in ("time", "init")), None)
+        time_axis = next((str(d) for d in var.dims if rename[str(d)] in ("time", "init")), None)
         var = var.chunk({time_axis: _chunk_len(var, time_axis)} if time_axis else {})
         if scale != (1.0, 0.0):
             var = var * scale[0] + scale[1]
@@ -194,7 +194,7 @@ def canonicalize(
         "lon": "longitude",
     }
     raw_name = {c: d for d, c in rename.items()}
-    for dim in ds.dims:
+    for dim in map(str, ds.dims):
         direction = monotonic_order(ds[dim].values, raw_name.get(dim, dim), path, what[dim])
         if direction != (-1 if dim == "level" else 1):
             ds = ds.isel({dim: slice(None, None, -1)})
