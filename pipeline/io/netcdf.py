@@ -37,12 +37,10 @@ NETCDF_CHUNK_CACHE_BYTES = 256 * 2**10
 
 @contextlib.contextmanager
 def small_chunk_cache():
-    """Files opened inside get a small chunk cache per variable; writers keep the default.
-
-    Each open variable keeps up to 64 MiB of decompressed chunks by default and the files stay
-    open (xarray's file cache), so the memory grew with the number of files read (0.4 GB
-    for the default world's 18). dask reads whole chunks once per block: a cache does not help.
-    """
+    """Files opened inside keep at most :data:`NETCDF_CHUNK_CACHE_BYTES` of decompressed chunks
+    per variable (netCDF-C keeps 64 MiB, and xarray keeps the files open, so memory would grow
+    with the files read); dask reads whole chunks once, so the cache does not help. Writers
+    keep the default."""
     import netCDF4
 
     size, nelems, preemption = netCDF4.get_chunk_cache()
