@@ -118,7 +118,7 @@ def test_truncated_grib_reads_the_good_messages_and_names_the_cut_one(tmp_path):
     cut.write_bytes(path.read_bytes()[: path.stat().st_size - 200])
     kind, ds = open_dataset_any(cut)
     assert kind == "analysis" and list(ds["level"].values) == [100000.0]
-    assert "message 5: PrematureEndOfFileError" in ds.attrs["skipped"]
+    assert ds.attrs["skipped"] == "message 5: cut (15 remain)"
     only = tmp_path / "only.grib"
     only.write_bytes(path.read_bytes()[:100])
     with pytest.raises(DataError, match=r"only\.grib: no readable GRIB message \(message 1: "):

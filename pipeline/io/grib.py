@@ -1,15 +1,18 @@
 """GRIB files read with ecCodes, field by field, into one raw dataset per file.
 
-Only the pressure-level fields of the variables the readers recognise are kept; their values
-stay on disk until dask asks for them (one field a chunk). Everything else comes from each
-field's own keys, never from the file name: init time (dataDate, dataTime), step (endStep),
-level (isobaricInhPa or isobaricInPa), the regular lat-lon grid in either scanning direction.
-Multi-field messages are split. A damaged message (cut, undecodable) is skipped and named in
-``attrs["skipped"]``; a file without one usable field is a DataError.
+Only the pressure-level fields of u, v, t, z/gh are kept (GRIB2 messages of other fields are
+skipped from their bytes); their values stay on disk until dask asks for them (a variable's
+levels at one init and step a chunk). Init time (dataDate, dataTime), step (endStep), level
+(isobaricInhPa, isobaricInPa) and the regular lat-lon grid, in either scanning direction,
+come from each field's own keys, never from the file name. Multi-field messages are split. A
+damaged message (cut, undecodable) is left out and named in ``attrs["skipped"]``; a file
+without one usable field is a DataError.
 """
 
 from __future__ import annotations
 
+import contextlib
+import mmap
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -128,9 +131,77 @@ def _field(h, offset: int, index: int, where: str, attrs: dict) -> Field | None:
     )
 
 
+GRIB2_WANTED = {(0, 2, 2), (0, 2, 3), (0, 0, 0), (0, 3, 4), (0, 3, 5)}
+"""(discipline, category, number) of u, v, t, z and gh in GRIB2 (WMO Code Table 4.2)."""
+
+ISOBARIC_SURFACE = 100
+"""GRIB2 Code Table 4.5: isobaric surface [Pa]."""
+
+
+@dataclass(frozen=True)
+class Message:
+    """Where a message lies and, for GRIB2, whether it holds a field the readers want."""
+
+    offset: int
+    length: int
+    fields: int
+    """Fields in the message (sections 4 of a GRIB2 multi-field message; 1 for GRIB1)."""
+    wanted: bool | None
+    """From the bytes of its sections 4 (GRIB2); None: ecCodes decides (GRIB1)."""
+
+
+def _grib2_sections(blob, start: int, end: int) -> tuple[int, bool | None]:
+    """(fields, wanted) of the GRIB2 message ``blob[start:end]`` from its sections 4."""
+    discipline = blob[start + 6]
+    at, fields, wanted = start + 16, 0, False
+    while at + 5 <= end - 4:
+        size = int.from_bytes(blob[at : at + 4], "big")
+        if size < 5:
+            break
+        if blob[at + 4] == 4:
+            fields += 1
+            template = int.from_bytes(blob[at + 7 : at + 9], "big")
+            if template > 15:
+                wanted = None if wanted is False else wanted
+            elif (discipline, blob[at + 9], blob[at + 10]) in GRIB2_WANTED and (
+                blob[at + 22] == ISOBARIC_SURFACE
+            ):
+                wanted = True
+        at += size
+    return max(fields, 1), wanted
+
+
+def _index(blob) -> tuple[list[Message], str | None]:
+    """The messages of a GRIB file's bytes, and why the last one is damaged (None if not)."""
+    messages: list[Message] = []
+    at = blob.find(b"GRIB")
+    while at >= 0:
+        edition = blob[at + 7] if len(blob) > at + 7 else 0
+        if edition == 2:
+            length = int.from_bytes(blob[at + 8 : at + 16], "big")
+        elif edition == 1:
+            length = int.from_bytes(blob[at + 4 : at + 7], "big")
+        else:
+            return messages, f"message {len(messages) + 1}: edition {edition} at byte {at}"
+        if at + 16 > len(blob) or at + length > len(blob) or length < 20:
+            remain = len(blob) - at
+            declared = f"declares {length} bytes, " if at + 16 <= len(blob) else ""
+            return messages, f"message {len(messages) + 1}: cut ({declared}{remain} remain)"
+        if blob[at + length - 4 : at + length] != b"7777":
+            if edition == 1:  # a large GRIB1 message codes its length otherwise: ecCodes reads it
+                messages.append(Message(at, 0, 1, None))
+                return messages, None
+            return messages, f"message {len(messages) + 1}: no end marker '7777'"
+        fields, wanted = _grib2_sections(blob, at, at + length) if edition == 2 else (1, None)
+        messages.append(Message(at, length, fields, wanted))
+        at = blob.find(b"GRIB", at + length)
+    return messages, None
+
+
 def scan(path: Path) -> tuple[list[Field], list[str], list[str]]:
     """(recognised pressure-level fields, 'shortName on typeOfLevel' of the others, damaged
-    messages with why) of the GRIB file ``path``; values are not decoded."""
+    messages with why) of the GRIB file ``path``; values are not decoded. GRIB2 messages
+    without a wanted field are skipped from their bytes (ecCodes reads the others)."""
     try:
         import eccodes
     except ImportError:
@@ -144,63 +215,78 @@ def scan(path: Path) -> tuple[list[Field], list[str], list[str]]:
     bad: list[str] = []
     attrs: dict[str, dict] = {}
     with _LOCK, open(path, "rb") as fh:
+        with (
+            mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+            if path.stat().st_size
+            else (contextlib.nullcontext(b"")) as blob
+        ):
+            messages, damage = _index(blob)
         eccodes.codes_grib_multi_support_on()
         try:
-            number, last_offset, index = 0, -1, 0
-            while True:
-                try:
-                    h = eccodes.codes_grib_new_from_file(fh, headers_only=True)
-                except eccodes.GribInternalError as err:
-                    bad.append(f"message {number + 1}: {type(err).__name__}: {err}")
-                    break
-                if h is None:
-                    break
-                try:
-                    offset = int(_get(h, "offset", 0))
-                    index = index + 1 if offset == last_offset else 0
-                    number += offset != last_offset
-                    last_offset = offset
-                    where = f"{path}: message {number}"
+            for number, message in enumerate(messages, 1):
+                if message.wanted is False and len(others) >= MAX_LISTED:
+                    continue
+                fh.seek(message.offset)
+                eccodes.codes_grib_multi_support_reset_file(fh)
+                where = f"{path}: message {number}"
+                for index in range(message.fields):
                     try:
-                        field = _field(h, offset, index, where, attrs)
+                        h = eccodes.codes_grib_new_from_file(fh, headers_only=True)
+                    except eccodes.GribInternalError as err:
+                        bad.append(f"message {number}: {type(err).__name__}: {err}")
+                        break
+                    if h is None:
+                        break
+                    try:
+                        field = _field(h, message.offset, index, where, attrs)
+                        if field is not None:
+                            fields.append(field)
+                        elif len(others) < MAX_LISTED:
+                            text = f"{_get(h, 'shortName')} on {_get(h, 'typeOfLevel')}"
+                            if text not in others:
+                                others.append(text)
                     except (DataError, eccodes.GribInternalError, TypeError, ValueError) as err:
                         bad.append(f"message {number}: {err}".replace(f"{where}: ", ""))
-                        continue
-                    if field is not None:
-                        fields.append(field)
-                    elif len(others) < MAX_LISTED:
-                        text = f"{_get(h, 'shortName')} on {_get(h, 'typeOfLevel')}"
-                        if text not in others:
-                            others.append(text)
-                finally:
-                    eccodes.codes_release(h)
+                    finally:
+                        eccodes.codes_release(h)
         finally:
             eccodes.codes_grib_multi_support_reset_file(fh)
             eccodes.codes_grib_multi_support_off()
+    if damage is not None:
+        bad.append(damage)
+    if not messages and damage is None:
+        bad.append("no GRIB message in the file")
     return fields, others, bad
 
 
-def _values(path: str, field: Field) -> np.ndarray:
-    """The decoded values of ``field`` as (lat, lon) rows in its scanning order, float32."""
+def _values(path: str, fields: tuple[Field, ...]) -> np.ndarray:
+    """The decoded values of ``fields`` (one variable's levels at one init and step) as
+    (level, lat, lon) in their scanning order, float32; one file open for them all."""
     import eccodes
 
+    nj, ni = fields[0].grid[2], fields[0].grid[5]
+    out = np.empty((len(fields), nj, ni), dtype=np.float32)
     with _LOCK, open(path, "rb") as fh:
-        fh.seek(field.offset)
         eccodes.codes_grib_multi_support_on()
         try:
-            for _ in range(field.index + 1):
-                h = eccodes.codes_grib_new_from_file(fh)
-                if h is None:
-                    raise DataError(f"{path}: field {field.name} at byte {field.offset} is gone")
-                try:
-                    values = eccodes.codes_get_values(h)
-                finally:
-                    eccodes.codes_release(h)
+            for k, field in enumerate(fields):
+                fh.seek(field.offset)
+                eccodes.codes_grib_multi_support_reset_file(fh)
+                for _ in range(field.index + 1):
+                    h = eccodes.codes_grib_new_from_file(fh)
+                    if h is None:
+                        raise DataError(
+                            f"{path}: field {field.name} at byte {field.offset} is gone"
+                        )
+                    try:
+                        values = eccodes.codes_get_values(h)
+                    finally:
+                        eccodes.codes_release(h)
+                out[k] = values.reshape(nj, ni)
         finally:
             eccodes.codes_grib_multi_support_reset_file(fh)
             eccodes.codes_grib_multi_support_off()
-    nj, ni = field.grid[2], field.grid[5]
-    return values.astype(np.float32).reshape(nj, ni)
+    return out
 
 
 def _shared(values_by_name: dict[str, set], what: str, notes: list[str]) -> list:
@@ -267,17 +353,12 @@ def open_grib(path: Path) -> xr.Dataset:
     data = {}
     for name, table in by_name.items():
 
-        def lazy(i, s, lev, table=table):
-            field = table[(i, s, lev)]
-            values = dask.delayed(_values)(str(path), field)
-            return da.from_delayed(values, shape=(nj, ni), dtype=np.float32)
+        def lazy(i, s, table=table):
+            fields = tuple(table[(i, s, lev)] for lev in levels)
+            values = dask.delayed(_values)(str(path), fields)
+            return da.from_delayed(values, shape=(len(levels), nj, ni), dtype=np.float32)
 
-        stacked = da.stack(
-            [
-                da.stack([da.stack([lazy(i, s, lev) for lev in levels]) for s in steps])
-                for i in inits
-            ]
-        )
+        stacked = da.stack([da.stack([lazy(i, s) for s in steps]) for i in inits])
         data[name] = (DIMS, stacked, next(iter(table.values())).attrs)
     ds = xr.Dataset(
         data,

@@ -182,7 +182,8 @@ def _open_many(paths_or_glob, kind: str, require: Sequence[str], check: bool) ->
     source = str(paths_or_glob) if isinstance(paths_or_glob, str | Path) else str(paths[0])
     parts = []
     for path in paths:
-        file_kind, ds = open_one(path, None, require=(), check=False)
+        raw = open_raw(path)
+        file_kind, ds = canonicalize(raw, path, None, ())
         if file_kind != kind:
             if kind == "analysis":
                 raise DataError(
@@ -190,7 +191,7 @@ def _open_many(paths_or_glob, kind: str, require: Sequence[str], check: bool) ->
                     "analysis with a time dim"
                 )
             try:  # a step-0 file of a run (GFS f000) reads as a forecast
-                _, ds = open_one(path, kind, require=(), check=False)
+                _, ds = canonicalize(raw, path, kind, ())
             except DataError:
                 raise DataError(
                     f"{path}: is an analysis (no forecast step axis); expected a "
