@@ -6,12 +6,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.errors import DataError
+from pipeline.io import inspect
 from pipeline.io.inspect import describe_sounding
 from pipeline.io.soundings import detect_format, read_soundings, wind_components
+from pipeline.report import Reporter
 
 eccodes = pytest.importorskip("eccodes")
 
@@ -131,9 +134,42 @@ def test_bufr_of_another_kind_says_what_it_is(tmp_path):
         read_soundings(path)
 
 
-def test_inspect_cli(tmp_path, cli):
+def test_inspect(tmp_path, capsys):
     path = write_temp(tmp_path / "temp.bufr", [report(), report()], 309057)
-    proc = cli("inspect", str(path))
-    assert proc.returncode == 0, proc.stderr
-    assert f"{path}: radiosonde, bufr-temp, 2 soundings (first shown)" in proc.stdout
-    assert "track: 5 GPS fixes over 30 min" in proc.stdout
+    inspect.run([str(path)], Reporter())
+    out = capsys.readouterr().out
+    assert f"{path}: radiosonde, bufr-temp, 2 soundings (first shown)" in out
+    assert "track: 5 GPS fixes over 30 min" in out
+
+
+def test_verify_sounding_and_season_take_bufr(tmp_path):
+    """A high-resolution report whose displacements are its own winds integrated (10 m/s
+    from the west, 5 m/s ascent): verify-sounding with its own winds finds ~zero error, and a
+    glob of two such files makes the season summary."""
+    from pipeline.constants import R_EARTH_M
+    from pipeline.stages import verify_sounding as vs
+    from tests.test_verify_sounding import _cfg, _rep, _write_stats
+
+    z = np.arange(100.0, 15_100.0, 250.0)
+    t = (z - z[0]) / 5.0
+    dlon = np.rad2deg(10.0 * t / (R_EARTH_M * np.cos(np.deg2rad(39.9))))
+    levels = {
+        "timePeriod": t,
+        "pressure": 100000.0 * np.exp(-z / 7000.0),
+        "nonCoordinateGeopotentialHeight": z,
+        "latitudeDisplacement": np.zeros_like(z),
+        "longitudeDisplacement": dlon,
+        "airTemperature": 288.0 - 0.0065 * z,
+        "windDirection": np.full_like(z, 270.0),
+        "windSpeed": np.full_like(z, 10.0),
+    }
+    folder = tmp_path / "in"
+    folder.mkdir()
+    write_temp(folder / "a.bufr", [report(**levels)], 309057)
+    write_temp(folder / "b.bufr", [report(**levels, launch=(2024, 1, 21, 5, 30, 0))], 309057)
+    _write_stats(tmp_path / "out", std_low=0.2, std_high=0.5)
+    rep = _rep()
+    written = vs.run(_cfg(tmp_path / "out"), rep, sounding=str(folder / "*.bufr"), wind="sounding")
+    table = pd.read_csv(tmp_path / "out" / "verify" / "a.csv")
+    assert len(table) > 40 and (table["error_m"] < 50.0).all()
+    assert tmp_path / "out" / "verify" / "summary.csv" in written

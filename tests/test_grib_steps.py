@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pipeline.errors import DataError
 from pipeline.io import inspect
 from pipeline.io.readers import open_analysis, open_dataset_any, open_forecast
 from pipeline.report import Reporter
@@ -135,17 +136,17 @@ def test_real_gfs_step_files(real_samples):
     assert 5400 < z500.min() and z500.max() < 6000
 
 
-def test_inspect_one_level_file_says_what_it_lacks(tmp_path, cli):
+def test_inspect_one_level_file_says_what_it_lacks(tmp_path, capsys):
     path = tmp_path / "one.grib"
     with open(path, "wb") as fh:
         for short in SHORT:
             h = _message(short, 500, 0, 0, False)
             eccodes.codes_write(h, fh)
             eccodes.codes_release(h)
-    proc = cli("inspect", str(path))
-    assert proc.returncode == 2
-    assert "levels [hPa]: 1 (500)" in proc.stdout
-    assert proc.stderr.strip() == (
-        f"error: {path}: not usable: 1 pressure level: build-db, optimize and verify-sounding "
+    with pytest.raises(DataError) as err:
+        inspect.run([str(path)], Reporter())
+    assert "levels [hPa]: 1 (500)" in capsys.readouterr().out
+    assert str(err.value) == (
+        f"{path}: not usable: 1 pressure level: build-db, optimize and verify-sounding "
         "need at least 2 pressure levels and a grid of at least 2 x 2 points"
     )
