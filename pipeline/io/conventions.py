@@ -15,9 +15,6 @@ import numpy as np
 from pipeline.constants import G0_M_S2
 from pipeline.errors import DataError
 
-KNOT_M_S = 1852.0 / 3600.0
-"""One knot (international nautical mile per hour). [m s-1]"""
-
 ZERO_CELSIUS_K = 273.15
 """0 degC. [K]"""
 
