@@ -12,7 +12,7 @@ import pytest
 
 from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.errors import DataError
-from pipeline.io.readers import open_analysis
+from pipeline.io.readers import open_analysis, open_dataset_any
 from pipeline.io.soundings import detect_format, read_raob, read_soundings
 
 KT = 1852.0 / 3600.0
@@ -111,12 +111,18 @@ def test_grib_without_pressure_levels_says_what_it_holds(tmp_path):
     assert "['2t on heightAboveGround', 'msl on meanSea']" in text and "radiosonde files" in text
 
 
-def test_truncated_grib_is_truncated(tmp_path):
-    path = write_grib(tmp_path / "full.grib", [("u", 1000), ("v", 1000), ("t", 1000)])
+def test_truncated_grib_reads_the_good_messages_and_names_the_cut_one(tmp_path):
+    fields = [("u", 1000), ("v", 1000), ("t", 1000), ("z", 1000), ("u", 850)]
+    path = write_grib(tmp_path / "full.grib", fields)
     cut = tmp_path / "cut.grib"
     cut.write_bytes(path.read_bytes()[: path.stat().st_size - 200])
-    with pytest.raises(DataError, match=r"cut\.grib: cannot open \(grib, truncated or corrupt"):
-        open_analysis(cut)
+    kind, ds = open_dataset_any(cut)
+    assert kind == "analysis" and list(ds["level"].values) == [100000.0]
+    assert ds.attrs["skipped"] == "message 5: cut (15 remain)"
+    only = tmp_path / "only.grib"
+    only.write_bytes(path.read_bytes()[:100])
+    with pytest.raises(DataError, match=r"only\.grib: no readable GRIB message \(message 1: "):
+        open_analysis(only)
 
 
 # ----------------------------------------------------------------------------- RAOB
@@ -312,3 +318,29 @@ def test_well_formed_file_of_another_kind(tmp_path, fmt, name):
     assert f"a well-formed {name} file of a kind not read here" in text
     assert "['obs_time', 'sea_salinity']" in text
     assert "NOAA/ESRL RAOB netCDF" in text and "GRIB" in text
+
+
+def test_point_profile_says_what_it_lacks(tmp_path):
+    """A point profile from a subset service (one position, levels, times): known variables
+    but no grid: the message says what gridded and sounding use need."""
+    import xarray as xr
+
+    levels = np.array([100000.0, 85000.0, 50000.0])
+    ds = xr.Dataset(
+        {
+            name: (("time", "isobaric"), np.ones((2, 3)), {"units": units})
+            for name, units in (("u", "m/s"), ("v", "m/s"), ("t", "K"), ("gh", "gpm"))
+        },
+        coords={
+            "time": np.array(["2024-01-01T00", "2024-01-01T06"], dtype="datetime64[ns]"),
+            "isobaric": ("isobaric", levels, {"units": "Pa"}),
+            "latitude": ((), 39.9, {"units": "degrees_north"}),
+            "longitude": ((), 9.7, {"units": "degrees_east"}),
+        },
+    )
+    ds.to_netcdf(tmp_path / "point.nc")
+    with pytest.raises(DataError) as err:
+        open_analysis(tmp_path / "point.nc")
+    text = str(err.value)
+    assert "point.nc: a point profile (positions ['latitude', 'longitude'] without a lat x" in text
+    assert "a grid of at least 2 x 2 points; a sounding needs one of: ARM sonde" in text
