@@ -311,7 +311,7 @@ def _convert(value: Any, tp: Any, key: str, where: str) -> Any:
             fail()
         (item_tp, *_rest) = typing.get_args(tp)
         return tuple(_convert(v, item_tp, f"{key}[{i}]", where) for i, v in enumerate(value))
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             fail()
         return _build(tp, value, key, where)
@@ -387,7 +387,7 @@ def load_dataclass(path: str | Path, cls: type) -> Any:
     table, raw = read_toml(path)
     obj = _build(cls, table, "", str(path))
     names = {f.name for f in dataclasses.fields(cls)}
-    extra = {}
+    extra: dict[str, Path | str] = {}
     if "path" in names:
         extra["path"] = Path(path).resolve()
     if "sha256" in names:

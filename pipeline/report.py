@@ -75,10 +75,11 @@ def route_library_output(verbosity: int) -> None:
     logging.captureWarnings(False)  # anew: whoever replaced warnings.showwarning since then
     logging.captureWarnings(True)
     root = logging.getLogger()
-    for handler in list(root.handlers):
-        root.removeHandler(handler)
+    for previous in list(root.handlers):
+        root.removeHandler(previous)
+    handler: logging.Handler
     if verbosity >= 1:
-        handler: logging.Handler = logging.StreamHandler(sys.stderr)
+        handler = logging.StreamHandler(sys.stderr)
         handler.setFormatter(logging.Formatter(LIBRARY_LOG_FORMAT))
         root.setLevel(logging.DEBUG if verbosity >= 2 else logging.WARNING)
     else:

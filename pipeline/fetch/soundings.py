@@ -97,7 +97,7 @@ def launch_times(cfg, days) -> np.ndarray:
     campaign day)."""
     if days is None:
         return all_days(cfg)
-    out = []
+    out: list[np.datetime64] = []
     for day in days:
         if isinstance(day, dt.datetime):
             out.append(np.datetime64(day, "ns"))
@@ -209,11 +209,11 @@ def wyoming_sounding(cfg, station: str, when: np.datetime64, dl: Downloader) -> 
 
 def _nearest(soundings: list[Sounding], launch: np.datetime64, tolerance: np.timedelta64):
     """The sounding released nearest ``launch``, if within ``tolerance``; else None."""
-    timed = [s for s in soundings if s.launch_time is not None]
-    gaps = [abs(s.launch_time - launch) for s in timed]
+    timed = [(s.launch_time, s) for s in soundings if s.launch_time is not None]
+    gaps = [abs(launch_time - launch) for launch_time, _ in timed]
     if not gaps or min(gaps) > tolerance:
         return None
-    return timed[int(np.argmin(gaps))]
+    return timed[int(np.argmin(gaps))][1]
 
 
 def synoptic_hours(launch: np.datetime64, tolerance: np.timedelta64) -> list[np.datetime64]:
@@ -344,7 +344,8 @@ def run(
             continue
         s = found[launch]
         if s.track is None:
-            missing[day] = f"the {s.format} ascent of {np.datetime_as_string(s.launch_time, 'm')} "
+            released = launch if s.launch_time is None else s.launch_time  # _nearest: not None
+            missing[day] = f"the {s.format} ascent of {np.datetime_as_string(released, 'm')} "
             missing[day] += "has no elapsed times to place its levels"
             continue
         ds = sounding_dataset(s, sounding_attrs(s, source, cfg))

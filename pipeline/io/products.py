@@ -194,7 +194,10 @@ def read_error_stats(
         return VelocityErrorStats(
             tuple(sources),
             alt,
-            *(sel[v].values.astype(float) for v in STAT_NAMES),
+            mean_east=sel["mean_east"].values.astype(float),
+            std_east=sel["std_east"].values.astype(float),
+            mean_north=sel["mean_north"].values.astype(float),
+            std_north=sel["std_north"].values.astype(float),
             n=sel["n"].values if "n" in names else None,
             centre=centre,
             attrs={**ds.attrs, "path": str(path)},

@@ -47,9 +47,8 @@ class DayPlan:
     @property
     def n_band(self) -> int:
         """Grid altitudes up to the first at or above h2 (all the optimisation needs)."""
-        return int(
-            min(np.searchsorted(self.altitude_m, self.h2_m, side="left") + 1, self.altitude_m.size)
-        )
+        n_below = int(np.searchsorted(self.altitude_m, self.h2_m, side="left"))
+        return min(n_below + 1, self.altitude_m.size)
 
     def t_h_s(self, free_lift) -> np.ndarray:
         """t_h at each free lift: t_h_hat / k (Eq. 11), shape (*free_lift.shape, A). [s]"""
@@ -127,9 +126,10 @@ def optimize_days(
     lat = lat.reshape(n_days, n_leads, f.size, nb)
     lon = lon.reshape(n_days, n_leads, f.size, nb)
     gaussians = plan.stats.gaussians()  # (L, A), the centre applied
-    stats_b = [s[:, :nb] for s in gaussians]  # (L, nb)
+    mean_e, std_e, mean_n, std_n = (s[:, :nb] for s in gaussians)  # (L, nb)
     band = (plan.zones, alt_b, plan.h1_m, plan.h2_m)
-    p_grid = p_hat(lat, lon, t_h_grid, *(s[:, None] for s in stats_b), *band)
+    per_free_lift = (mean_e[:, None], std_e[:, None], mean_n[:, None], std_n[:, None])
+    p_grid = p_hat(lat, lon, t_h_grid, *per_free_lift, *band)
     day_i, lead_i = np.indices((n_days, n_leads))
 
     def p_hat_at(x: np.ndarray) -> np.ndarray:
@@ -138,7 +138,7 @@ def optimize_days(
         w = ((x - f[j]) / (f[j + 1] - f[j]))[..., None]
         lat_x = lat[day_i, lead_i, j] * (1.0 - w) + lat[day_i, lead_i, j + 1] * w
         lon_x = lon[day_i, lead_i, j] * (1.0 - w) + lon[day_i, lead_i, j + 1] * w
-        return p_hat(lat_x, lon_x, plan.t_h_s(x)[..., :nb], *stats_b, *band)
+        return p_hat(lat_x, lon_x, plan.t_h_s(x)[..., :nb], mean_e, std_e, mean_n, std_n, *band)
 
     f_opt, _, f_lo, f_hi = optimize_free_lift(
         f, p_grid, p_hat_at, plan.p0, plan.reference_free_lift

@@ -31,7 +31,9 @@ from pipeline.verification.season import (
 )
 from pipeline.verification.sounding import (
     GriddedData,
+    SeasonSkipped,
     Verification,
+    flight_track,
     season_tables,
     verify,
     wind_source,
@@ -60,7 +62,9 @@ def load_error_stats(path: Path, source: str | None, centre: str, rep):
     return products.read_error_stats(path, [source], centre=centre)  # or a DataError
 
 
-def write_season(cfg, rep, results, chosen, stats, altitudes_m, gridded) -> list[Path]:
+def write_season(
+    cfg, rep, results, chosen, stats, altitudes_m, gridded
+) -> tuple[list[Path], SeasonSkipped]:
     """OUT/verify/summary.csv, summary.nc and recordings/verify-season.rrd; prints the table."""
     from pipeline.recording.season import record_season
 
@@ -178,11 +182,7 @@ def run(cfg, rep, sounding=None, wind: str = "forecast", lead: int | None = None
     for path in rep.progress(files, label="verify-sounding"):
         try:
             s = open_sounding(path)
-            if s.track is None:
-                raise DataError(
-                    f"{path}: {s.format} sounding has no positions (no GPS track); "
-                    f"verify-sounding needs a track, e.g. an ARM sondewnpn file"
-                )
+            flight_track(s)  # a DataError without positions
             source = wind_source(s, wind, lead, gridded)
         except DataError as err:
             if not is_glob:
@@ -205,7 +205,7 @@ def run(cfg, rep, sounding=None, wind: str = "forecast", lead: int | None = None
             f"--sounding {sounding}: no sounding could be verified ({len(skipped)} skipped: "
             f"no GPS track, unreadable, or not covered by the {wind} data; see the warnings)"
         )
-    season_skipped = {}
+    season_skipped: SeasonSkipped = {}
     if is_glob:
         chosen = {"sounding": "sounding", "analysis": "analysis"}.get(wind, stats_source)
         gridded_by_wind = {wind: gridded} if gridded is not None else {}

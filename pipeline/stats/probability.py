@@ -186,13 +186,13 @@ def p_hat(
     band (see the module docstring), and, with ``return_altitude``, the altitude of the
     maximum [m] (NaN when P_hat is NaN or no altitude of the band can be reached).
     """
-    band, args = _band_inputs(
+    band, (lat, lon, t_h, me, se, mn, sn) = _band_inputs(
         (lat_deg, lon_deg, t_h_s, mean_east, std_east, mean_north, std_north),
         altitude_m,
         h1_m,
         h2_m,
     )
-    return _max_over_band(p_good(*args, zones), args[2], band, return_altitude)
+    return _max_over_band(p_good(lat, lon, t_h, me, se, mn, sn, zones), t_h, band, return_altitude)
 
 
 def free_lift_grid(
@@ -423,11 +423,11 @@ def p_hat_monte_carlo(
     seed: int = 0,
 ) -> np.ndarray:
     """The Monte Carlo counterpart of :func:`p_hat`: max over [h1, h2] of the sampled P_good(h)."""
-    band, args = _band_inputs(
+    band, (lat, lon, t_h, me, se, mn, sn) = _band_inputs(
         (lat_deg, lon_deg, t_h_s, mean_east, std_east, mean_north, std_north),
         altitude_m,
         h1_m,
         h2_m,
     )
-    p = p_good_monte_carlo(*args, zones, n_samples=n_samples, seed=seed)
-    return _max_over_band(p, args[2], band, return_altitude=False)
+    p = p_good_monte_carlo(lat, lon, t_h, me, se, mn, sn, zones, n_samples=n_samples, seed=seed)
+    return _max_over_band(p, t_h, band, return_altitude=False)

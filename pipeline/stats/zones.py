@@ -21,7 +21,8 @@ def _zone_tuple(zone) -> tuple[float, float, float, float]:
         return (zone["lat_min"], zone["lat_max"], zone["lon_min"], zone["lon_max"])
     if hasattr(zone, "lat_min"):
         return (zone.lat_min, zone.lat_max, zone.lon_min, zone.lon_max)
-    return tuple(float(v) for v in zone)  # (lat_min, lat_max, lon_min, lon_max)
+    lat_min, lat_max, lon_min, lon_max = (float(v) for v in zone)
+    return (lat_min, lat_max, lon_min, lon_max)
 
 
 def _slab(a, d, lo: float, hi: float):
@@ -36,7 +37,7 @@ def _slab(a, d, lo: float, hi: float):
     return s_in, s_out
 
 
-def segment_hits_rectangle(lat_a, lon_a, lat_b, lon_b, zone) -> np.ndarray:
+def segment_hits_rectangle(lat_a, lon_a, lat_b, lon_b, zone) -> np.ndarray | np.bool_:
     """True where the straight segment A->B (lat/lon plane) meets the closed rectangle. [deg]
 
     NaN endpoints give False. A zero-length segment is a point test.
@@ -83,8 +84,10 @@ def zone_success(
     h1, h2 = float(altitude_min_m), float(altitude_max_m)
     success = np.zeros(lat.shape[:-1], dtype=bool)
     segments = []  # (lat_a, lon_a, lat_b, lon_b) of every piece of the trajectory in [h1, h2]
-    for i in np.flatnonzero((alt >= h1) & (alt <= h2)):
-        segments.append((lat[..., i], lon[..., i], lat[..., i], lon[..., i]))
+    for on_grid in np.flatnonzero((alt >= h1) & (alt <= h2)):
+        segments.append(
+            (lat[..., on_grid], lon[..., on_grid], lat[..., on_grid], lon[..., on_grid])
+        )
     for i in range(alt.size - 1):
         lo, hi = max(alt[i], h1), min(alt[i + 1], h2)
         if lo > hi:
@@ -99,11 +102,13 @@ def zone_success(
         )
     for lat_a, lon_a, lat_b, lon_b in segments:
         for zone in zones:
-            success |= segment_hits_rectangle(lat_a, lon_a, lat_b, lon_b, zone)
+            np.logical_or(
+                success, segment_hits_rectangle(lat_a, lon_a, lat_b, lon_b, zone), out=success
+            )
     return success
 
 
-def reached(lat_deg) -> np.ndarray:
+def reached(lat_deg) -> np.ndarray | np.bool_:
     """True where a trajectory exists (a finite position at some altitude), shape (...).
 
     All-NaN trajectories are missing days (skipped by build-db), not failures.
@@ -125,7 +130,7 @@ def zone_outcome(
     lat = np.asarray(lat_deg, dtype=np.float64)
     alt = np.asarray(altitude_m, dtype=np.float64)
     success = zone_success(lat, lon_deg, alt, altitude_min_m, altitude_max_m, zones)
-    n_band = int(min(np.searchsorted(alt, altitude_max_m, side="left") + 1, alt.size))
+    n_band = min(int(np.searchsorted(alt, altitude_max_m, side="left")) + 1, alt.size)
     t_h = np.broadcast_to(np.asarray(t_h_s, dtype=np.float64), lat.shape)[..., :n_band]
     known = (np.isfinite(lat[..., :n_band]) | np.isnan(t_h)).all(axis=-1)
     return np.where(success, 1.0, np.where(known, 0.0, np.nan))

@@ -85,6 +85,16 @@ class GriddedData:
         return self._ds
 
 
+def flight_track(sounding: Sounding) -> Track:
+    """The measured positions of ``sounding``; DataError where the file has none."""
+    if sounding.track is None:
+        raise DataError(
+            f"{sounding.path}: {sounding.format} sounding has no positions (no GPS track); "
+            f"verify-sounding needs a track, e.g. an ARM sondewnpn file"
+        )
+    return sounding.track
+
+
 def nominal_time(launch: np.datetime64) -> np.datetime64:
     """The synoptic hour a sounding belongs to: its release time rounded to the hour."""
     hour = np.timedelta64(1, "h")
@@ -106,11 +116,13 @@ def wind_source(
     :func:`forecast_run`)."""
     if wind == "sounding":
         return WindSource(ProfileField(sounding.profile), None, "sounding profile", "sounding")
-    t = sounding.track.time
+    if gridded is None:
+        raise ValueError(f"wind {wind!r} needs the gridded data")
+    t = flight_track(sounding).time
     init = forecast_run(sounding, wind, lead_h, gridded)
-    if wind == "analysis":
-        field = AnalysisField.from_dataset(gridded.dataset(), t[0], t[-1])
-        return WindSource(field, None, "analysis at flight time", None)
+    if init is None:
+        analysis = AnalysisField.from_dataset(gridded.dataset(), t[0], t[-1])
+        return WindSource(analysis, None, "analysis at flight time", None)
     field = ForecastField.from_dataset(gridded.dataset(), [init], valid_start=t[0], valid_end=t[-1])
     effective = int((nominal_time(t[0]) - init) / np.timedelta64(1, "h"))
     label = f"forecast init {_iso(init)[:13]} (lead {effective} h)"
@@ -130,7 +142,7 @@ def forecast_run(
     DataError (naming the sounding) where the data do not have them.
     """
     ds = gridded.dataset()
-    t = sounding.track.time
+    t = flight_track(sounding).time
     t0_s, t1_s = _seconds(t[[0, -1]])
     flight = f"{sounding.path}: flight {_iso(t[0])} .. {_iso(t[-1])}"
     if wind == "analysis":
@@ -143,6 +155,8 @@ def forecast_run(
                 f" every {native_s / 3600:g} h)"
             )
         return None
+    if lead_h is None:
+        raise ValueError(f"wind {wind!r} needs lead_h")
     nominal = nominal_time(t[0])
     inits_s = _seconds(ds["init"].values)
     wanted_s = _seconds(nominal) - lead_h * 3600.0
@@ -225,7 +239,7 @@ def verify(
 ) -> Verification:
     """Predict along the sounding's own altitude-time profile and compare (Eqs. 1, 12), with
     the ellipses of :func:`ellipse_test`."""
-    tr = sounding.track
+    tr = flight_track(sounding)
     lat_p, lon_p = predict_track(source.field, tr, run=source.run)
     t_s = _seconds(tr.time) - _seconds(tr.time[:1])
     error_full = great_circle_m(lat_p, lon_p, tr.lat, tr.lon)
@@ -234,7 +248,7 @@ def verify(
     lat_pred, lon_pred = (np.interp(z, tr.altitude_m, y) for y in (lat_p, lon_p))
     table = comparison_table(tr, z, lat_pred, lon_pred)  # NaN propagates where the field ended
     ellipses, inside = ellipse_test(table, stats, PAPER_LEVEL)
-    if ellipses is not None:
+    if stats is not None:  # then the ellipses are drawn
         table["std_east"], table["std_north"] = stats.at(z)[1::2]
         table["ellipse_east_m"] = ellipses.semi_east_m
         table["ellipse_north_m"] = ellipses.semi_north_m
@@ -278,6 +292,9 @@ def comparison_table(track: Track, z, lat_pred, lon_pred) -> pd.DataFrame:
     return table
 
 
+SeasonSkipped = dict[str, str | dict[str, str]]
+"""Per season source, why it was left out, or per sounding its data do not cover why."""
+
 SEASON_SUBSTEPS = 5
 """Midpoint steps per altitude-grid interval of the season's predictions (50 m at a 250 m
 grid: about 10 s of a 5 m/s ascent, the resolution of a radiosonde's reported levels)."""
@@ -288,7 +305,7 @@ def season_predictions(field, soundings: list[Sounding], runs, altitudes_m: np.n
     once along its own altitude-time profile through ``field`` (run ``runs[i]``), stepping
     on the altitude grid (:data:`SEASON_SUBSTEPS` per interval, as build-db); NaN above a
     sounding's top and from where its prediction left the data."""
-    tracks = [s.track for s in soundings]
+    tracks = [flight_track(s) for s in soundings]
     t_h = np.stack(
         [
             np.interp(
@@ -323,11 +340,12 @@ def season_tables(cfg, results: list[Verification], stats_of, altitudes_m, gridd
     cover is listed. Returns (tables, {source: reason or {sounding: reason}})."""
 
     soundings = [r.sounding for r in results]
-    top = max(float(s.track.altitude_m[-1]) for s in soundings)
+    top = max(float(flight_track(s).altitude_m[-1]) for s in soundings)
     grid = altitudes_m[altitudes_m <= top + altitudes_m[0]]
-    frames, skipped = [], {}
+    frames = []
+    skipped: SeasonSkipped = {}
     for name, wind, lead in season_sources(cfg.schedule.forecast_leads_h):
-        covered, inits = [], []
+        covered, inits, not_covered = [], [], {}
         if wind != "sounding":
             gridded.setdefault(wind, GriddedData(cfg, wind))
             try:
@@ -342,13 +360,15 @@ def season_tables(cfg, results: list[Verification], stats_of, altitudes_m, gridd
                     forecast_run(s, wind, lead, gridded[wind]) if wind != "sounding" else None
                 )
             except DataError as err:
-                skipped.setdefault(name, {})[str(s.path)] = str(err)
+                not_covered[str(s.path)] = str(err)
                 continue
             covered.append(s)
+        if not_covered:
+            skipped[name] = not_covered
         if not covered:
             continue
-        starts = np.array([s.track.time[0] for s in covered])
-        ends = np.array([s.track.time[-1] for s in covered])
+        starts = np.array([flight_track(s).time[0] for s in covered])
+        ends = np.array([flight_track(s).time[-1] for s in covered])
         runs = np.arange(len(covered))
         if wind == "analysis":
             lat, lon = season_predictions(
@@ -362,9 +382,10 @@ def season_tables(cfg, results: list[Verification], stats_of, altitudes_m, gridd
             lat, lon = (np.concatenate([r[k] for r in rows]) for k in (0, 1))
         stats = stats_of(name)
         for i, s in enumerate(covered):
-            z = grid_altitudes(s.track, grid)
+            track = flight_track(s)
+            z = grid_altitudes(track, grid)
             at = np.searchsorted(grid, z)
-            table = comparison_table(s.track, z, lat[i, at], lon[i, at])
+            table = comparison_table(track, z, lat[i, at], lon[i, at])
             inside = {
                 inside_column(lv): ellipse_test(table, stats, lv)[1].to_numpy(
                     float, na_value=np.nan

@@ -79,6 +79,8 @@ def read_arm(path: str | Path) -> Sounding:
             "u": column("u_wind"),
             "v": column("v_wind"),
         }
+        station_lat: float | None
+        station_lon: float | None
         if lat_var.ndim == 0:  # older ARM files: lat/lon are the facility's, no track
             station_lat = float(lat_var[:])
             station_lon = float(nc.variables["lon"][:])

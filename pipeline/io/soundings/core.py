@@ -243,13 +243,14 @@ def with_wind_track(sounding: Sounding, altitude_m, elapsed_s, positions: str) -
     position, no launch time or fewer than two elapsed times. ``positions`` says how."""
     z, t = np.asarray(altitude_m, dtype=np.float64), np.asarray(elapsed_s, dtype=np.float64)
     ok = np.isfinite(z) & np.isfinite(t)
-    if ok.sum() < 2 or None in (sounding.launch_time, sounding.station_lat, sounding.station_lon):
+    launch, lat0, lon0 = sounding.launch_time, sounding.station_lat, sounding.station_lon
+    if ok.sum() < 2 or launch is None or lat0 is None or lon0 is None:
         return sounding
     p = sounding.profile
     order = np.argsort(z[ok])
     at = np.maximum.accumulate(np.interp(p.altitude_m, z[ok][order], t[ok][order]))
-    lat, lon = track_from_winds(at, p.u, p.v, sounding.station_lat, sounding.station_lon)
-    time = sounding.launch_time + np.round(at * 1e9).astype("timedelta64[ns]")
+    lat, lon = track_from_winds(at, p.u, p.v, lat0, lon0)
+    time = launch + np.round(at * 1e9).astype("timedelta64[ns]")
     track = Track(time=time, lat=lat, lon=lon, altitude_m=p.altitude_m)
     return replace(sounding, track=track, positions=positions)
 

@@ -83,10 +83,11 @@ def read_soundings(path: str | Path) -> list[Sounding]:
 
 def open_sounding(path: str | Path, launch=None) -> Sounding:
     """One sounding from ``path``, format detected: the one released nearest ``launch``
-    (datetime-like) when the file holds several, otherwise the first."""
+    (datetime-like) when the file holds several with launch times, otherwise the first."""
     soundings = read_soundings(path)
-    if launch is None or len(soundings) == 1:
+    timed = [(s.launch_time, s) for s in soundings if s.launch_time is not None]
+    if launch is None or len(soundings) == 1 or not timed:
         return soundings[0]
     when = np.datetime64(launch, "ns")
-    gaps = [abs(s.launch_time - when) for s in soundings]
-    return soundings[int(np.argmin(gaps))]
+    gaps = [abs(launch_time - when) for launch_time, _ in timed]
+    return timed[int(np.argmin(gaps))][1]
