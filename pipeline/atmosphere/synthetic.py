@@ -689,7 +689,7 @@ def world_statistics(
     at = a.sel(time=days).load()
     i, j = _nearest(a["lat"].values, params.site_lat), _nearest(a["lon"].values, params.site_lon)
     speed = np.hypot(at["u"].values[:, i, j], at["v"].values[:, i, j])
-    out = {
+    out: dict[str, Any] = {
         "n_days": int(days.size),
         "jet_speed_mean_m_s": float(speed.mean()),
         "jet_speed_p5_m_s": float(np.percentile(speed, 5)),

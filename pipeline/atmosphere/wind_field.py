@@ -374,8 +374,10 @@ class _PressureLevelField:
         ln_p = self._ln_p[lower] + wp * (self._ln_p[lower + 1] - self._ln_p[lower])
         p = np.exp(np.einsum("nc,nc->n", weights, ln_p))
         rho = p / (R_DRY_AIR_J_KG_K * temp)
-        out = [np.where(inside, a, np.nan).reshape(shape) for a in (u, v, temp, p, rho)]
-        return FieldSample(*out, inside.reshape(shape))
+        u, v, temp, p, rho = (
+            np.where(inside, a, np.nan).reshape(shape) for a in (u, v, temp, p, rho)
+        )
+        return FieldSample(u, v, temp, p, rho, inside.reshape(shape))
 
 
 def _bracket(times_s: np.ndarray, start_s: np.ndarray, end_s: np.ndarray, what: str):

@@ -179,6 +179,8 @@ def fetch_run(
         except KeyError as err:
             raise DataError(f"{request.urls[0]}: missing message {err}") from None
         data[canon] = (("init", "step", "level", "lat", "lon"), cube[None])
+    if grid is None:
+        raise DataError(f"{request.urls[0]}: the request holds no message")
     ds = xr.Dataset(
         data,
         coords={"init": init, "step": steps, "level": level_pa, "lat": grid[0], "lon": grid[1]},

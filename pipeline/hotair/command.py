@@ -162,7 +162,7 @@ def plan_netcdf(plan: Plan, cfg: HotAirConfig) -> tuple[dict, dict]:
         "gas_temperature_k": "K",
         "fuel_kg": "kg",
     }
-    data = {
+    data: dict[str, tuple[tuple[str, ...], np.ndarray, dict[str, str]]] = {
         name: (
             dims,
             nl[..., j],

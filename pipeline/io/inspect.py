@@ -74,7 +74,7 @@ def describe_gridded(path: Path, site=None) -> str:
         text = ", ".join(f"{k}={v}" for k, v in params.items())
         lines.append(f"  generating parameters: {text[:200]}{'...' if len(text) > 200 else ''}")
     lines += [
-        "  variables: " + ", ".join(_variable(ds, n) for n in ds.data_vars),
+        "  variables: " + ", ".join(_variable(ds, str(n)) for n in ds.data_vars),
         "  levels [hPa]: " + _axis(ds["level"].values / 100.0),
         *([f"  not read: {ds.attrs['dropped']}"] if ds.attrs.get("dropped") else []),
         "  region: " + _range(ds["lat"].values, "lat") + ", " + _range(ds["lon"].values, "lon"),
@@ -170,7 +170,7 @@ def run(files, rep: Reporter, config_path: str | None = None) -> list[Path]:
     if len(errors) == 1:
         raise errors[0]
     if errors:
-        for err in errors:
-            print(f"error: {err}", file=rep.stream, flush=True)
+        for error in errors:
+            print(f"error: {error}", file=rep.stream, flush=True)
         raise DataError(f"inspect: {len(errors)} of {total} inputs are not usable (errors above)")
     return []

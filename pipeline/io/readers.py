@@ -441,8 +441,7 @@ def canonicalize(
     ``kind=None`` decides from the file: a step axis (a dim, or a scalar step that is not zero)
     makes it a forecast. Variables of ``require`` must be present.
     """
-    found = {name: _find_variable(raw, name, path) for name in VARIABLE_MAP}
-    found = {n: k for n, k in found.items() if k is not None}
+    found = {n: k for n in VARIABLE_MAP if (k := _find_variable(raw, n, path)) is not None}
     if not found:
         raise DataError(
             f"{path}: a well-formed {format_name(path)} file of a kind not read here: none of "
@@ -537,7 +536,7 @@ def canonicalize(
                 f"{path}: variable '{rawname}' ({name}): unknown units {units!r}; "
                 f"expected one of {sorted(table)}"
             )
-        time_axis = next((d for d in var.dims if rename[str(d)] in ("time", "init")), None)
+        time_axis = next((str(d) for d in var.dims if rename[str(d)] in ("time", "init")), None)
         var = var.chunk({time_axis: _chunk_len(var, time_axis)} if time_axis else {})
         scale, offset = table[norm_units(units)]
         if scale != 1.0 or offset != 0.0:
@@ -559,7 +558,7 @@ def canonicalize(
         "lon": "longitude",
     }
     raw_name = {c: d for d, c in rename.items()}
-    for dim in ds.dims:
+    for dim in map(str, ds.dims):
         direction = _monotonic_order(ds[dim].values, raw_name.get(dim, dim), path, what[dim])
         if direction != (-1 if dim == "level" else 1):
             ds = ds.isel({dim: slice(None, None, -1)})

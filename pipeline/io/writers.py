@@ -77,7 +77,8 @@ def _check_canonical(ds: xr.Dataset, lead: tuple[str, ...], path: Path) -> None:
     for name in RAW_VARS:
         if name not in ds:
             raise InputError(
-                f"{path}: cannot write: dataset lacks variable {name}; has {sorted(ds.data_vars)}"
+                f"{path}: cannot write: dataset lacks variable {name}; "
+                f"has {sorted(map(str, ds.data_vars))}"
             )
         if ds[name].dims != dims:
             raise InputError(f"{path}: cannot write {name}: dims {ds[name].dims}, expected {dims}")

@@ -94,7 +94,7 @@ def optimize_dataset(cfg, plan: DayPlan, result: BlockResult, synthetic: bool):
         "actual_success": "1: the actual trajectory at f_opt reached the zone in [h1, h2], "
         "0: it did not, NaN: unknown or pending (decisions.csv actual_success says which)",
     }
-    data = {
+    data: dict[str, tuple[tuple[str, ...], np.ndarray, dict[str, str]]] = {
         "p_hat": (
             ("day", "lead_h", "free_lift"),
             result.arrays["p_hat"],

@@ -144,7 +144,7 @@ def _series(rec, entity: str, days: np.ndarray, values: np.ndarray, style) -> No
     send_series(rec, entity, style, rr.TimeColumn(DAY_TIMELINE, timestamp=days), values)
 
 
-def decision_text(data: CampaignData) -> tuple[np.ndarray, list[str], list[str]]:
+def decision_text(data: CampaignData) -> tuple[np.ndarray, list[str], list[rr.TextLogLevel]]:
     """Day, text and level of each (day, lead) decision, day-major, missing pairs left out."""
     d_idx, l_idx = np.nonzero(data.decision != "")
     names = data.lead_names
@@ -168,7 +168,7 @@ def counts_table(data: CampaignData) -> str:
     outcome (headers as the lanes' labels), last the update the board acts on each day."""
     head = "| update | threshold | " + " | ".join((*DECISION_LABELS, *OUTCOME_LABELS)) + " |\n"
     head += "|---|--:|" + "--:|" * (len(DECISIONS) + len(OUTCOMES)) + "\n"
-    lanes = [
+    lanes: list[tuple[str, np.ndarray, np.ndarray, int | None]] = [
         (data.lead_names[j], data.decision[:, j], data.actual_success[:, j], j)
         for j in range(len(data.leads_h))
     ]

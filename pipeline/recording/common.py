@@ -26,7 +26,9 @@ def new_recording(name: str, start_time: np.datetime64 | None = None) -> rr.Reco
     rec.set_log_time_enabled(False)
     rec.send_recording_name(name)
     if start_time is not None:
-        rec.send_recording_start_time_nanos(int(np.datetime64(start_time, "ns").astype(np.int64)))
+        rec.send_recording_start_time_nanos(
+            int(start_time.astype("datetime64[ns]").astype(np.int64))
+        )
     return rec
 
 

@@ -270,8 +270,16 @@ def map_view_px(data: DayData) -> tuple[float, float]:
 
 def map_frame(data: DayData, rings) -> MapFrame:
     """The map's opening frame: base, zones, every trajectory and ellipse, padded."""
-    lat = [data.site_lat_deg, data.lat_pred_deg.ravel(), data.lat_actual_deg]
-    lon = [data.site_lon_deg, data.lon_pred_deg.ravel(), data.lon_actual_deg]
+    lat: list[float | np.ndarray] = [
+        data.site_lat_deg,
+        data.lat_pred_deg.ravel(),
+        data.lat_actual_deg,
+    ]
+    lon: list[float | np.ndarray] = [
+        data.site_lon_deg,
+        data.lon_pred_deg.ravel(),
+        data.lon_actual_deg,
+    ]
     for z in data.zones:
         lat += [z[0], z[1]]
         lon += [z[2], z[3]]
@@ -405,22 +413,22 @@ def ellipse_rings(data: DayData):
     """
     idx = ellipse_altitude_indices(data.altitude_m, data.h1_m, data.h2_m)
     alt_m = data.altitude_m[idx]
-    std_e = np.stack([np.interp(alt_m, data.stats_altitude_m, s) for s in data.std_east_m_s])
-    std_n = np.stack([np.interp(alt_m, data.stats_altitude_m, s) for s in data.std_north_m_s])
-    means = {}
-    if data.bias_corrected:  # the centre of P_good and f_opt ([stats] centre)
-        means = {
-            f"mean_{c}_m_s": np.stack([np.interp(alt_m, data.stats_altitude_m, m) for m in ms])
-            for c, ms in (("east", data.mean_east_m_s), ("north", data.mean_north_m_s))
-        }
+
+    def at_ellipse_altitudes(per_lead: np.ndarray | None) -> np.ndarray | None:
+        """(L, S) statistics at the ellipse altitudes (L, E); None stays None."""
+        if per_lead is None:
+            return None
+        return np.stack([np.interp(alt_m, data.stats_altitude_m, s) for s in per_lead])
+
     ell = dispersion_ellipse(
         data.lat_pred_deg[:, idx],
         data.lon_pred_deg[:, idx],
         data.t_h_s[:, idx],
-        std_e,
-        std_n,
-        bias_corrected=data.bias_corrected,
-        **means,
+        at_ellipse_altitudes(data.std_east_m_s),
+        at_ellipse_altitudes(data.std_north_m_s),
+        bias_corrected=data.bias_corrected,  # the centre of P_good and f_opt ([stats] centre)
+        mean_east_m_s=at_ellipse_altitudes(data.mean_east_m_s),
+        mean_north_m_s=at_ellipse_altitudes(data.mean_north_m_s),
     )
     lat, lon = ellipse_polygon(ell)  # (L, S, n)
     outline = np.stack([lat, lon], axis=-1)
@@ -522,10 +530,11 @@ def profile_frames(data: DayData) -> tuple[PlotFrame, PlotFrame]:
     the ground to the top of the altitude grids [km]."""
     top_km = float(max(data.altitude_m[-1], data.stats_altitude_m[-1])) / 1e3
     std_max = np.nanmax([np.nanmax(data.std_east_m_s), np.nanmax(data.std_north_m_s)])
-    return tuple(
+    p_good_frame, std_frame = (
         PlotFrame((0.0, x_max), (0.0, top_km), 0.8 * PLOT_HEIGHT, PLOT_HEIGHT, 20.0)
         for x_max in (1.0, float(np.ceil(max(std_max, 1e-3))))
     )
+    return p_good_frame, std_frame
 
 
 def _zone_lines(frame: PlotFrame, data: DayData) -> list[np.ndarray]:

@@ -93,7 +93,7 @@ def eye_controls(plan) -> rrb.EyeControls3D:
     pts = _trajectories_km(plan)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     centre = (lo + hi) / 2
-    extent = float(max(np.linalg.norm(hi - lo), 1e-3))
+    extent = max(float(np.linalg.norm(hi - lo)), 1e-3)
     direction = np.array([-1.0, -1.0, 0.8]) / np.linalg.norm([-1.0, -1.0, 0.8])
     return rrb.EyeControls3D(
         position=centre + 1.1 * extent * direction, look_target=centre, eye_up=(0.0, 0.0, 1.0)

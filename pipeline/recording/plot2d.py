@@ -167,7 +167,7 @@ def log_curves(
                 f"{entity}/curves/{name}",
                 rr.LineStrips2D(
                     [s for s, _ in keep],
-                    radii=[rr.Radius.ui_points(w) for _, w in keep],
+                    radii=rr.Radius.ui_points([w for _, w in keep]),
                     colors=[color],
                     draw_order=1.0,
                 ),

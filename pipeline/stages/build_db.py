@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import partial
 from importlib import metadata
 from pathlib import Path
 
@@ -91,7 +92,9 @@ def build_block(
         t0, t1 = launch_s[ok], launch_s[ok] + top_s
         lat0 = np.full(k, config.site.lat)
         lon0 = np.full(k, config.site.lon)
-        kw = {"launch_altitude_m": config.site.altitude_m, "substeps": SUBSTEPS}
+        integrate = partial(
+            integrate_ascents, launch_altitude_m=config.site.altitude_m, substeps=SUBSTEPS
+        )
         alt, t_h = profile.altitude_m, profile.t_h_s
         runs = np.arange(k)
         fields = {
@@ -99,7 +102,7 @@ def build_block(
             n_src - 1: AnalysisField.from_dataset(ana, t0, t1),
         }
         for j, f in fields.items():
-            tr = integrate_ascents(f, t0, lat0, lon0, alt, t_h, run=runs, **kw)
+            tr = integrate(f, t0, lat0, lon0, alt, t_h, run=runs)
             lat[:, j], lon[:, j], left[:, j] = tr.lat, tr.lon, tr.left_data
             for i in np.flatnonzero(~f.finite_run):
                 reason[ok[i]] = f"NaN in the analyses ({'sounding' if j == 0 else 'actual'})"
@@ -107,7 +110,7 @@ def build_block(
         fcf = ForecastField.from_dataset(
             fc, fc_inits, np.tile(t0, len(leads)), np.tile(t1, len(leads))
         )
-        tr = integrate_ascents(
+        tr = integrate(
             fcf,
             np.tile(t0, len(leads)),
             np.tile(lat0, len(leads)),
@@ -115,7 +118,6 @@ def build_block(
             alt,
             t_h,
             run=np.arange(k * len(leads)),
-            **kw,
         )
         shape = (len(leads), k, m)
         lat[:, 1:-1] = np.moveaxis(tr.lat.reshape(shape), 0, 1)
@@ -225,7 +227,7 @@ def _dataset(days, lat, lon, left, sources, profile: AscentProfile, attrs: dict)
 
 
 def _encoding(ds: xr.Dataset) -> dict:
-    enc = {
+    enc: dict[str, dict[str, object]] = {
         v: {"zlib": True, "complevel": 1, "_FillValue": np.nan}
         for v in ("lat", "lon", "t_h", "rate_of_climb")
     }

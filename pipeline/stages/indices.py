@@ -126,9 +126,9 @@ def _fmt_index(value: float, n: int, eps: float, reason: str) -> str:
 def forecast_source_for_table1(sources) -> str | None:
     """The forecast lead of Table 1: fc-18 as in the paper, else the lead nearest to 18 h."""
     leads = [
-        (abs(forecast_lead_h(s) - PAPER_FORECAST_LEAD_H), s)
+        (abs(lead_h - PAPER_FORECAST_LEAD_H), s)
         for s in sources
-        if forecast_lead_h(s) is not None
+        if (lead_h := forecast_lead_h(s)) is not None
     ]
     return min(leads)[1] if leads else None
 

@@ -72,6 +72,7 @@ def day_data(
     acting = last_usable(rows)["lead_h"].to_numpy()
     acting_i = int(np.flatnonzero(leads == acting[0])[0]) if acting.size else -1
     usable = usable_flags(rows)
+    launch: np.datetime64 = np.datetime64(rows["day"].iloc[0], "ns")
     col = {
         c: rows[c].to_numpy(dtype=np.float64)
         for c in (
@@ -86,7 +87,7 @@ def day_data(
         )
     }
     return DayData(
-        day=np.datetime64(rows["day"].iloc[0], "ns"),
+        day=launch,
         site_name=cfg.site.name,
         site_lat_deg=cfg.site.lat,
         site_lon_deg=cfg.site.lon,
@@ -110,8 +111,7 @@ def day_data(
         acting=acting_i,
         run_init=utc_times(rows, "run_init"),
         issued_at=utc_times(rows, "issued_at"),
-        decision_due=np.datetime64(rows["day"].iloc[0], "ns")
-        - np.timedelta64(int(round(cfg.schedule.decision_lead_h * 3600)), "s"),
+        decision_due=launch - np.timedelta64(int(round(cfg.schedule.decision_lead_h * 3600)), "s"),
         actual_success=rows["actual_success"].to_numpy(dtype=str),
         stats_altitude_m=stats.altitude_m,
         std_east_m_s=st.std_east,
