@@ -29,10 +29,11 @@ run: $(STAMP) ## every stage on the embedded default (writes the synthetic world
 test: $(STAMP) ## the test suite (unit and end-to-end)
 	$(BIN)/python -m pytest
 
-lint: $(STAMP) ## ruff (check, format), import-linter contracts (layers, stages import no stage)
+lint: $(STAMP) ## ruff (check, format), import-linter contracts (layers, stages import no stage), mypy
 	$(BIN)/ruff check pipeline tests benchmarks
 	$(BIN)/ruff format --check pipeline tests benchmarks
 	$(BIN)/lint-imports
+	$(BIN)/mypy
 
 bench: $(STAMP) ## benchmarks with ratios against baselines measured in the same run
 	$(BIN)/python -m benchmarks
