@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import subprocess
 import sys
@@ -9,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from pipeline import cli as pipeline_cli
 from pipeline.config import Balloon
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,6 +41,22 @@ def run_cli(
         capture_output=True,
         text=True,
         timeout=timeout,
+    )
+
+
+def run_main(*args: str) -> subprocess.CompletedProcess:
+    """``balloon-pipeline ARGS`` in this process (:func:`pipeline.cli.main`): the same parsing,
+    dispatch, one-line errors and exit status as :func:`run_cli`, without an interpreter start
+    and its imports. For tests where the subprocess is not the point (kills, locks and signals
+    need :func:`run_cli`)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = pipeline_cli.main(list(args))
+        except SystemExit as exit_:  # argparse's usage errors
+            code = exit_.code if isinstance(exit_.code, int) else 1
+    return subprocess.CompletedProcess(
+        ["balloon-pipeline", *args], code, out.getvalue(), err.getvalue()
     )
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from pipeline.decision import launch_decision, outcome_counts, post_flight_table
 from pipeline.stats.scores import brier_score, reliability_table
-from tests.conftest import ROOT, run_cli
+from tests.conftest import ROOT, run_main
 
 
 def test_three_classes_and_boundaries():
@@ -130,7 +130,7 @@ def test_end_to_end_optimize_and_decide(tmp_path: Path):
     cfg = tmp_path / "small.toml"
     cfg.write_text(cfg_text + "\n")
     for stage in ("synth", "build-db", "fit-stats", "indices", "optimize", "decide"):
-        res = run_cli(stage, "--config", str(cfg))
+        res = run_main(stage, "--config", str(cfg))
         assert res.returncode == 0, f"{stage}: {res.stderr[-2000:]}"
     out = tmp_path / "out"
     dec = pd.read_csv(out / "decisions.csv")
@@ -157,7 +157,7 @@ def test_end_to_end_optimize_and_decide(tmp_path: Path):
     assert "SYNTHETIC" in res.stdout and "Table 3" in res.stdout
     # --day replaces one day's rows and keeps the others
     before = dec.copy()
-    res = run_cli("optimize", "--config", str(cfg), "--day", "2007-01-16")
+    res = run_main("optimize", "--config", str(cfg), "--day", "2007-01-16")
     assert res.returncode == 0, res.stderr[-2000:]
     after = pd.read_csv(out / "decisions.csv")
     pd.testing.assert_frame_equal(before, after)

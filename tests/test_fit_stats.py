@@ -21,7 +21,7 @@ from pipeline.stages import fit_stats
 from pipeline.stats.calibration import block_folds, coverage_cross_validated
 from pipeline.stats.gaussian import fit_gaussian, normality_tests
 from pipeline.stats.velocity import east_radius_m
-from tests.conftest import run_cli
+from tests.conftest import run_main
 from tests.conftest import write_config as write_test_config
 
 LAT0, LON0 = 39.93, 9.70
@@ -254,15 +254,15 @@ def test_missing_or_bad_trajectories(tmp_path):
 def test_cli_end_to_end(tmp_path):
     path = write_config(tmp_path)
     cfg = load_config(path)
-    missing = run_cli("fit-stats", "--config", str(path))
+    missing = run_main("fit-stats", "--config", str(path))
     assert missing.returncode == 2
     assert "trajectories.nc" in missing.stderr and "build-db" in missing.stderr
     assert len(missing.stderr.strip().splitlines()) == 1
     lat, lon, t_h, offsets = offset_world(cfg, "east", seed=8)
     write_trajectories(cfg, lat, lon, t_h, attrs={"synthetic": 1})
-    done = run_cli("fit-stats", "--config", str(path), "--out", str(tmp_path / "o2"))
+    done = run_main("fit-stats", "--config", str(path), "--out", str(tmp_path / "o2"))
     assert done.returncode == 2  # --out points elsewhere: no trajectories there
-    done = run_cli("fit-stats", "--config", str(path))
+    done = run_main("fit-stats", "--config", str(path))
     assert done.returncode == 0, done.stderr
     assert "SYNTHETIC" in done.stdout and "wrote" in done.stderr
     with xr.open_dataset(cfg.out_dir / "error_stats.nc") as ds:

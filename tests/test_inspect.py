@@ -10,7 +10,7 @@ from pipeline.errors import DataError
 from pipeline.io import inspect
 from pipeline.io.writers import write_era5_analysis, write_forecast
 from pipeline.report import Reporter
-from tests.conftest import ROOT, run_cli
+from tests.conftest import ROOT, run_main
 from tests.test_writers import canonical_analysis, canonical_forecast
 
 
@@ -68,13 +68,13 @@ def test_region_check_with_config(files, tmp_path, capsys):
 
 
 def test_cli_good_file_exit_0(files):
-    proc = run_cli("inspect", str(files["forecast"]))
+    proc = run_main("inspect", str(files["forecast"]))
     assert proc.returncode == 0, proc.stderr
     assert "forecast" in proc.stdout
 
 
 def test_cli_bad_file_exit_2_one_line(files):
-    proc = run_cli("inspect", str(files["bad"]))
+    proc = run_main("inspect", str(files["bad"]))
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
         f"error: {files['bad']}: not a netCDF or GRIB file "
@@ -84,7 +84,7 @@ def test_cli_bad_file_exit_2_one_line(files):
 
 def test_cli_several_files_describes_good_lists_bad(files, tmp_path):
     missing_glob = str(tmp_path / "nothing_*.nc")
-    proc = run_cli("inspect", str(files["analysis"]), str(files["bad"]), missing_glob)
+    proc = run_main("inspect", str(files["analysis"]), str(files["bad"]), missing_glob)
     assert proc.returncode == 2
     assert "analysis SYNTHETIC" in proc.stdout
     lines = proc.stderr.strip().splitlines()
@@ -95,7 +95,7 @@ def test_cli_several_files_describes_good_lists_bad(files, tmp_path):
 
 def test_cli_region_outside_launch_base_exit_2(files, tmp_path):
     cfg = config_with_site(tmp_path, 60.0, 2.0)
-    proc = run_cli("inspect", str(files["analysis"]), "--config", str(cfg))
+    proc = run_main("inspect", str(files["analysis"]), "--config", str(cfg))
     assert proc.returncode == 2
     assert "does not contain the launch base (lat 60, lon 2)" in proc.stderr
 

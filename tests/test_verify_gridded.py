@@ -35,7 +35,7 @@ from pipeline.report import Reporter
 from pipeline.stages import verify_sounding as vs
 from pipeline.trajectory import integrate_ascents
 from pipeline.verification.sounding import predict_track
-from tests.conftest import ROOT, VERIFY_CSV_COLUMNS, run_cli
+from tests.conftest import ROOT, VERIFY_CSV_COLUMNS, run_main
 from tests.test_soundings import QC_ATTRS
 
 pytestmark = pytest.mark.slow  # the module's world runs build-db, fit-stats, 3 x verify (~15 s)
@@ -227,7 +227,7 @@ def _rep() -> Reporter:
 
 
 def _run(*args: str) -> str:
-    proc = run_cli(*args)
+    proc = run_main(*args)
     assert proc.returncode == 0, proc.stderr
     return proc.stdout
 
