@@ -1,21 +1,35 @@
-"""Shared test fixtures: the real sample files (skipped when absent) and the CLI runner."""
+"""Shared test fixtures and factories: the CLI runners (a subprocess, or in-process), the test
+configs (a small valid one, and configs/tiny.toml on its committed world), the analytic-world
+factory (canonical analyses and forecasts from functions u(t, z, lat, lon)), the rerun
+recording check and the real sample files (skipped when absent). Test modules import their
+helpers from here, not from each other."""
 
 from __future__ import annotations
 
 import contextlib
+import datetime as dt
 import io
 import os
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
+import xarray as xr
 
 from pipeline import cli as pipeline_cli
+from pipeline.atmosphere.standard import geopotential_altitude_m, us76
+from pipeline.atmosphere.wind_field import to_seconds
 from pipeline.config import Balloon
+from pipeline.constants import R_DRY_AIR_J_KG_K
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL_SAMPLES = ROOT.parent / "shared" / "real_samples"
+TINY = ROOT / "configs" / "tiny.toml"
+"""The tiny synthetic world's config; its files are committed in :data:`TINY_DATA`."""
+TINY_DATA = ROOT / "data_samples" / "tiny"
 
 # rerun writes analytics settings under $HOME: keep tests away from the user's home.
 os.environ.setdefault("RERUN_ANALYTICS", "0")
@@ -155,3 +169,139 @@ def write_config(path: Path, **sections: dict) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(config_toml(**sections))
     return path
+
+
+def tiny_config(path: Path, **sections: dict) -> Path:
+    """configs/tiny.toml with absolute data paths, the output in ``path.parent / "out"`` and
+    each given section's keys replaced, written to ``path``."""
+    table = tomllib.loads(TINY.read_text())
+    table["data"] = {
+        "analysis": str(TINY_DATA / "analysis_*.nc"),
+        "forecast": str(TINY_DATA / "forecast_*.nc"),
+        "synthetic": True,
+    }
+    table["output"] = {"dir": str(path.parent / "out")}
+    for name, keys in sections.items():
+        table.setdefault(name, {}).update(keys)
+    lines = []
+    for name, keys in table.items():
+        lines.append(f"[{name}]")
+        lines += [
+            f"{k} = {_toml_value(k, str(v) if isinstance(v, dt.date) else v)}"
+            for k, v in keys.items()
+        ]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+# ----------------------------------------------------------------------------- analytic worlds
+
+LEVELS_PA = np.array(
+    [
+        105000,
+        100000,
+        92500,
+        85000,
+        70000,
+        50000,
+        40000,
+        30000,
+        25000,
+        20000,
+        15000,
+        10000,
+        7000,
+        5000,
+        3000,
+        2000,
+    ],
+    dtype=np.float64,
+)
+"""Test levels, bottom to top; 1050 hPa (about -330 m) keeps sea level above the lowest."""
+
+T0 = np.datetime64("2005-01-10T00", "ns")
+
+
+def level_altitudes_m(levels_pa=LEVELS_PA) -> np.ndarray:
+    """Geometric altitude of pressure levels in the US76 atmosphere [m] (below sea level:
+    isothermal at 288.15 K)."""
+    z = np.linspace(0.0, 40000.0, 40001)
+    above = np.interp(-np.log(levels_pa), -np.log(us76(z)[1]), z)
+    below = -R_DRY_AIR_J_KG_K * 288.15 / 9.80665 * np.log(levels_pa / 101325.0)
+    return np.where(levels_pa > 101325.0, below, above)
+
+
+def analysis_world(
+    u_fn,
+    v_fn,
+    times=None,
+    lat=None,
+    lon=None,
+    levels_pa=LEVELS_PA,
+    height_fn=None,
+    temperature_fn=None,
+) -> xr.Dataset:
+    """Canonical analysis with u = u_fn(t_s, z_m, lat, lon), v likewise (SI, degrees).
+
+    Level heights are the US76 ones (plus ``height_fn(t_s, lat, lon, z)`` if given), stored as
+    geopotential height; temperature US76 at the level's height unless ``temperature_fn``.
+    """
+    times = T0 + np.arange(12) * np.timedelta64(1, "h") if times is None else times
+    lat = np.arange(36.0, 44.01, 0.5) if lat is None else lat
+    lon = np.arange(5.0, 15.01, 0.5) if lon is None else lon
+    t_s, z, la, lo = np.meshgrid(
+        to_seconds(times), level_altitudes_m(levels_pa), lat, lon, indexing="ij"
+    )
+    if height_fn is not None:
+        z = z + height_fn(t_s, la, lo, z)
+    temp = us76(z)[0] if temperature_fn is None else temperature_fn(z)
+    dims = ("time", "level", "lat", "lon")
+    return xr.Dataset(
+        {
+            "u": (dims, np.broadcast_to(u_fn(t_s, z, la, lo), z.shape).astype(np.float32)),
+            "v": (dims, np.broadcast_to(v_fn(t_s, z, la, lo), z.shape).astype(np.float32)),
+            "t": (dims, np.broadcast_to(temp, z.shape).astype(np.float32)),
+            "zg": (dims, geopotential_altitude_m(z).astype(np.float32)),
+        },
+        coords={"time": times, "level": levels_pa, "lat": lat, "lon": lon},
+    )
+
+
+def perfect_forecast(analysis: xr.Dataset, inits, steps_h) -> xr.Dataset:
+    """Canonical forecast holding the analysis values at each valid time (init + step)."""
+    inits = np.asarray(inits, dtype="datetime64[ns]")
+    steps = np.asarray(steps_h, dtype=np.int64) * np.timedelta64(1, "h")
+    valid = inits[:, None] + steps[None, :]
+    parts = analysis.sel(time=valid.ravel())
+    out = {}
+    for k in ("u", "v", "t", "zg"):
+        a = parts[k].values.reshape(valid.shape + parts[k].shape[1:])
+        out[k] = (("init", "step", "level", "lat", "lon"), a)
+    return xr.Dataset(
+        out,
+        coords={
+            "init": inits,
+            "step": steps,
+            "level": analysis.level,
+            "lat": analysis.lat,
+            "lon": analysis.lon,
+        },
+    )
+
+
+# ----------------------------------------------------------------------------- recordings
+
+
+def rerun_cli(*args: str, home: Path) -> subprocess.CompletedProcess:
+    """The rerun CLI of this venv with HOME in a scratch folder (analytics settings there)."""
+    exe = Path(sys.executable).with_name("rerun")
+    env = {**os.environ, "HOME": str(home)}
+    return subprocess.run([str(exe), *args], env=env, capture_output=True, text=True, timeout=120)
+
+
+def verify_recordings(paths, home: Path) -> None:
+    """`rerun analytics disable`, then `rerun rrd verify` on every path (exit 0)."""
+    rerun_cli("analytics", "disable", home=home)
+    done = rerun_cli("rrd", "verify", *map(str, paths), home=home)
+    assert done.returncode == 0, done.stderr

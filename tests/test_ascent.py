@@ -4,7 +4,6 @@ the thermal model against the steady one (isothermal) and against physical bound
 from __future__ import annotations
 
 import dataclasses
-import re
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +22,7 @@ from pipeline.balloon.ascent import (
 from pipeline.config import load_config
 from pipeline.report import Reporter
 from pipeline.stages import build_db
-from tests.conftest import TEST_BALLOON
+from tests.conftest import TEST_BALLOON, tiny_config
 
 ROOT = Path(__file__).resolve().parents[1]
 SIGMA_HE = 28.9644 / 4.0026
@@ -205,18 +204,14 @@ def test_thermal_without_lift_is_a_value_error():
 
 
 def _tiny_config(tmp_path: Path, model: str) -> Path:
-    """configs/tiny.toml with absolute data paths, the model, a 10 km top (target 8-9 km),
-    output in tmp_path."""
-    text = (ROOT / "configs" / "tiny.toml").read_text()
-    text = text.replace('"../data_samples/', f'"{ROOT}/data_samples/')
-    text = re.sub(r'model = "\w+"', f'model = "{model}"', text)
-    text = re.sub(r"altitude_top_m = [0-9.]+", "altitude_top_m = 10000.0", text)
-    text = re.sub(r"altitude_min_m = [0-9.]+", "altitude_min_m = 8000.0", text)
-    text = re.sub(r"altitude_max_m = [0-9.]+", "altitude_max_m = 9000.0", text)
-    text = text.replace('dir = "../out/tiny"', f'dir = "{tmp_path / model}"')
-    path = tmp_path / f"{model}.toml"
-    path.write_text(text)
-    return path
+    """configs/tiny.toml with the model and a 10 km top (target 8-9 km), output in
+    tmp_path / model / out."""
+    return tiny_config(
+        tmp_path / model / f"{model}.toml",
+        balloon={"model": model},
+        stats={"altitude_top_m": 10000.0},
+        target={"altitude_min_m": 8000.0, "altitude_max_m": 9000.0},
+    )
 
 
 def test_build_db_with_the_thermal_model_on_the_tiny_world(tmp_path):

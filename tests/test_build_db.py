@@ -18,8 +18,7 @@ from pipeline.io.writers import write_era5_analysis, write_forecast
 from pipeline.report import Reporter
 from pipeline.stages import build_db
 from pipeline.trajectory import integrate_ascents
-from tests.conftest import config_toml
-from tests.test_wind_field import analysis_world, perfect_forecast
+from tests.conftest import analysis_world, config_toml, perfect_forecast
 
 FIRST_DAY = np.datetime64("2005-01-10", "ns")
 N_DAYS = 6

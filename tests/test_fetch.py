@@ -11,7 +11,6 @@ import signal
 import subprocess
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +25,7 @@ from pipeline.fetch import command, ecmwf_open, era5, gfs
 from pipeline.fetch.cds import cds_request
 from pipeline.fetch.needs import needs_of
 from pipeline.report import Reporter
-from tests.conftest import ROOT, _toml_value
+from tests.conftest import ROOT, tiny_config
 from tests.fetch_servers import (
     SHIFT,
     serve,
@@ -44,29 +43,6 @@ DAYS = {  # a few of the tiny world's days (2005), shifted by 20 years into the 
 }
 GFS_LEVELS = [p for p in gfs.LEVELS_HPA if p >= 20]
 ERA5_LEVELS = [p for p in era5.LEVELS_HPA if p >= 20]
-
-
-def tiny_config(path: Path, **sections) -> Path:
-    """configs/tiny.toml with the sections' keys replaced, written to ``path``."""
-    table = tomllib.loads((ROOT / "configs" / "tiny.toml").read_text())
-    table["data"] = {
-        "analysis": str(ROOT / "data_samples/tiny/analysis_*.nc"),
-        "forecast": str(ROOT / "data_samples/tiny/forecast_*.nc"),
-        "synthetic": True,
-    }
-    table["output"] = {"dir": str(path.parent / "out")}
-    for name, keys in sections.items():
-        table.setdefault(name, {}).update(keys)
-    lines = []
-    for name, keys in table.items():
-        lines.append(f"[{name}]")
-        lines += [
-            f"{k} = {_toml_value(k, str(v) if isinstance(v, dt.date) else v)}"
-            for k, v in keys.items()
-        ]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
-    return path
 
 
 def fetch_config(folder: Path, url: str, arco: Path | None = None, **sections) -> Path:

@@ -10,7 +10,7 @@ import pytest
 from pipeline.cli import main
 from pipeline.fetch.cds import key_location
 from pipeline.io.readers import check_region, open_analysis, open_forecast
-from tests.test_fetch import tiny_config
+from tests.conftest import tiny_config
 
 pytestmark = pytest.mark.network
 

@@ -27,10 +27,8 @@ from pipeline.lock import LOCK_NAME, LockBusyError, output_lock
 from pipeline.recording.common import recording_content
 from pipeline.report import Reporter
 from pipeline.stages.nightly import covered_days, remove_temporaries
-from tests.conftest import config_toml
+from tests.conftest import ROOT, TINY, TINY_DATA, config_toml, run_main, tiny_config
 
-ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "configs" / "tiny.toml"
 STEPS = ("build-db", "fit-stats", "indices", "optimize", "decide", "record")
 CONFIG = config_toml(data={"analysis": "a_*.nc", "forecast": "f_*.nc"})
 
@@ -171,6 +169,12 @@ def nightly_cmd(out: Path) -> list[str]:
     return [sys.executable, "-m", "pipeline", "nightly", "--config", str(TINY), "--out", str(out)]
 
 
+def nightly_in_process(out: Path) -> subprocess.CompletedProcess:
+    """``nightly`` through :func:`pipeline.cli.main` in this process (no lock contention or
+    kill to test)."""
+    return run_main(*nightly_cmd(out)[3:])
+
+
 def run_nightly(out: Path, **env) -> subprocess.CompletedProcess:
     done = subprocess.run(
         nightly_cmd(out),
@@ -220,7 +224,7 @@ def assert_same_results(a: Path, b: Path) -> None:
 def reference(tmp_path_factory):
     """One uninterrupted nightly on a fresh output folder, and its process."""
     out = tmp_path_factory.mktemp("nightly") / "out"
-    done = run_nightly(out)
+    done = nightly_in_process(out)
     assert done.returncode == 0, done.stderr
     return out, done
 
@@ -258,11 +262,11 @@ def test_nightly_writes_the_day_and_summary(reference):
 def test_nightly_twice_is_identical(reference, tmp_path):
     out, _ = reference
     again = tmp_path / "out"
-    done = run_nightly(again)
+    done = run_nightly(again)  # a fresh process gives the same bytes as the reference's
     assert done.returncode == 0, done.stderr
     assert_same_results(out, again)
     before = {p.name: p.read_bytes() for p in result_files(again)}
-    done = run_nightly(again)  # on its own outputs: incremental, same result
+    done = nightly_in_process(again)  # on its own outputs: incremental, same result
     assert done.returncode == 0, done.stderr
     after = {p.name: p.read_bytes() for p in result_files(again)}
     assert before.keys() == after.keys()
@@ -305,7 +309,7 @@ def test_killed_at_every_step_then_completes(reference, tmp_path):
         proc.send_signal(signal.SIGKILL)
         proc.wait()
         assert_outputs_open(out)
-    done = run_nightly(out)
+    done = nightly_in_process(out)
     assert done.returncode == 0, done.stderr
     assert "stale lock" in done.stderr
     assert not list(out.glob(".*.tmp"))
@@ -410,16 +414,18 @@ def _tiny_copy(root: Path, stop_probability: float = 1e-6) -> Path:
     """configs/tiny.toml on a copy of its data under ``root`` (read as real files: no synth)."""
     data = root / "data"
     data.mkdir(exist_ok=True)
-    for p in (ROOT / "data_samples" / "tiny").glob("*.nc"):
+    for p in TINY_DATA.glob("*.nc"):
         if not (data / p.name).exists():
             (data / p.name).write_bytes(p.read_bytes())
-    text = TINY.read_text().replace("../data_samples/tiny/", f"{data}/")
-    text = text.replace("synthetic = true", "synthetic = false")
-    text = text.replace('dir = "../out/tiny"', f'dir = "{root / "out"}"')
-    text = text.replace("p0 = 0.5", f"p0 = 0.5\nstop_probability = {stop_probability}")
-    path = root / f"tiny_{stop_probability:g}.toml"
-    path.write_text(text)
-    return path
+    return tiny_config(
+        root / f"tiny_{stop_probability:g}.toml",
+        data={
+            "analysis": f"{data}/analysis_*.nc",
+            "forecast": f"{data}/forecast_*.nc",
+            "synthetic": False,
+        },
+        decision={"stop_probability": stop_probability},
+    )
 
 
 def _day_rows(out: Path, day: dt.date) -> list[dict]:

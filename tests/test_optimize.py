@@ -13,7 +13,7 @@ from pipeline.optimization.blocks import optimize_block
 from pipeline.optimization.flights import DayPlan, optimize_days
 from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.probability import free_lift_grid, optimize_free_lift
-from tests.test_wind_field import analysis_world, perfect_forecast
+from tests.conftest import analysis_world, perfect_forecast
 
 SITE_LAT, SITE_LON = 40.0, 10.0
 V_HAT_M_S = 5.0  # reference rate of climb at F_L = 0.12, constant with altitude

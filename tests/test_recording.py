@@ -8,9 +8,6 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as dt
-import os
-import subprocess
-import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -47,7 +44,7 @@ from pipeline.recording.plot2d import nice_ticks
 from pipeline.recording.season import panel_frame, record_season, season_panels
 from pipeline.report import Reporter
 from pipeline.stages import record
-from tests.conftest import config_toml
+from tests.conftest import config_toml, verify_recordings
 
 LEADS_H = (30, 18, 6)
 DAYS = [dt.date(2007, 1, 15) + dt.timedelta(days=i) for i in range(3)]
@@ -502,20 +499,6 @@ def test_outcome_words_of_decisions():
     """actual_success: the contract's words, the older booleans, empty cells (io.products)."""
     labels = outcome_text(pd.Series([True, "False", "pending", "unknown", None, "1"]))
     assert labels.tolist() == ["success", "failure", "pending", "unknown", "", "success"]
-
-
-def rerun_cli(*args: str, home: Path) -> subprocess.CompletedProcess:
-    """The rerun CLI of this venv with HOME in a scratch folder (analytics settings there)."""
-    exe = Path(sys.executable).with_name("rerun")
-    env = {**os.environ, "HOME": str(home)}
-    return subprocess.run([str(exe), *args], env=env, capture_output=True, text=True, timeout=120)
-
-
-def verify_recordings(paths, home: Path) -> None:
-    """`rerun analytics disable`, then `rerun rrd verify` on every path (exit 0)."""
-    rerun_cli("analytics", "disable", home=home)
-    done = rerun_cli("rrd", "verify", *map(str, paths), home=home)
-    assert done.returncode == 0, done.stderr
 
 
 def test_rrd_verify_passes(recorded, tmp_path):

@@ -14,10 +14,7 @@ from rerun.chunk import RrdReader
 from pipeline.report import Reporter
 from pipeline.stages import runner
 from pipeline.stages.runner import graph_steps
-from tests.test_nightly import TINY
-from tests.test_recording import verify_recordings
-
-ROOT = TINY.parents[1]
+from tests.conftest import ROOT, TINY, verify_recordings
 
 
 def test_steps_in_design_order():

@@ -11,8 +11,7 @@ from pipeline.constants import R_EARTH_M
 from pipeline.io.readers import open_analysis
 from pipeline.io.writers import write_era5_analysis
 from pipeline.trajectory import integrate_ascents
-from tests.conftest import TEST_BALLOON
-from tests.test_wind_field import T0, analysis_world, level_altitudes_m
+from tests.conftest import T0, TEST_BALLOON, analysis_world, level_altitudes_m
 
 BALLOON = TEST_BALLOON
 GRID_M = np.arange(250.0, 25001.0, 250.0)

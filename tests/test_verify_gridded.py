@@ -16,7 +16,6 @@ import contextlib
 import dataclasses
 import io
 import json
-import re
 from pathlib import Path
 
 import netCDF4
@@ -35,12 +34,11 @@ from pipeline.report import Reporter
 from pipeline.stages import verify_sounding as vs
 from pipeline.trajectory import integrate_ascents
 from pipeline.verification.sounding import predict_track
-from tests.conftest import ROOT, VERIFY_CSV_COLUMNS, run_main
+from tests.conftest import TINY_DATA, VERIFY_CSV_COLUMNS, run_main, tiny_config
 from tests.test_soundings import QC_ATTRS
 
 pytestmark = pytest.mark.slow  # the module's world runs build-db, fit-stats, 3 x verify (~15 s)
 
-TINY_DATA = ROOT / "data_samples" / "tiny"
 SITE_LAT, SITE_LON = 39.93, 9.70
 DAYS = ("2005-02-01", "2005-02-02", "2005-02-03", "2005-02-04", "2005-02-05")
 """The tiny world's campaign days; launch 06 UTC."""
@@ -208,18 +206,8 @@ def fly_analysis(analysis, days, gust_east_m_s) -> list[dict]:
 
 
 def _tiny_config(folder: Path) -> Path:
-    """configs/tiny.toml with the data paths made absolute and the output in ``folder``."""
-    text = (ROOT / "configs" / "tiny.toml").read_text()
-    for key, value in (
-        ("analysis", TINY_DATA / "analysis_*.nc"),
-        ("forecast", TINY_DATA / "forecast_*.nc"),
-        ("dir", folder / "out"),
-    ):
-        text, n = re.subn(rf"^{key} = .*$", f'{key} = "{value}"', text, flags=re.M)
-        assert n == 1, key
-    path = folder / "tiny.toml"
-    path.write_text(text)
-    return path
+    """configs/tiny.toml with the output in ``folder / "out"``."""
+    return tiny_config(folder / "tiny.toml")
 
 
 def _rep() -> Reporter:

@@ -1,114 +1,18 @@
-"""Wind field: interpolation of analyses and forecasts (pipeline.atmosphere.wind_field).
-
-Also the analytic-world factory the trajectory and build-db tests use: canonical datasets
-from functions u(t, z, lat, lon), written as ERA5/ECMWF-style files through pipeline.io.writers
-and read back through pipeline.io.readers where a test says so.
-"""
+"""Wind field: interpolation of analyses and forecasts (pipeline.atmosphere.wind_field), on
+the analytic worlds of :func:`tests.conftest.analysis_world`."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-import xarray as xr
 
-from pipeline.atmosphere.standard import geopotential_altitude_m, us76
+from pipeline.atmosphere.standard import geopotential_altitude_m
 from pipeline.atmosphere.wind_field import AnalysisField, ForecastField, to_seconds
 from pipeline.constants import R_DRY_AIR_J_KG_K
 from pipeline.errors import DataError
 from pipeline.io.readers import open_analysis, open_forecast
 from pipeline.io.writers import write_era5_analysis, write_forecast
-
-LEVELS_PA = np.array(
-    [
-        105000,
-        100000,
-        92500,
-        85000,
-        70000,
-        50000,
-        40000,
-        30000,
-        25000,
-        20000,
-        15000,
-        10000,
-        7000,
-        5000,
-        3000,
-        2000,
-    ],
-    dtype=np.float64,
-)
-"""Test levels, bottom to top; 1050 hPa (about -330 m) keeps sea level above the lowest."""
-
-T0 = np.datetime64("2005-01-10T00", "ns")
-
-
-def level_altitudes_m(levels_pa=LEVELS_PA) -> np.ndarray:
-    """Geometric altitude of pressure levels in the US76 atmosphere [m] (below sea level:
-    isothermal at 288.15 K)."""
-    z = np.linspace(0.0, 40000.0, 40001)
-    above = np.interp(-np.log(levels_pa), -np.log(us76(z)[1]), z)
-    below = -R_DRY_AIR_J_KG_K * 288.15 / 9.80665 * np.log(levels_pa / 101325.0)
-    return np.where(levels_pa > 101325.0, below, above)
-
-
-def analysis_world(
-    u_fn,
-    v_fn,
-    times=None,
-    lat=None,
-    lon=None,
-    levels_pa=LEVELS_PA,
-    height_fn=None,
-    temperature_fn=None,
-) -> xr.Dataset:
-    """Canonical analysis with u = u_fn(t_s, z_m, lat, lon), v likewise (SI, degrees).
-
-    Level heights are the US76 ones (plus ``height_fn(t_s, lat, lon, z)`` if given), stored as
-    geopotential height; temperature US76 at the level's height unless ``temperature_fn``.
-    """
-    times = T0 + np.arange(12) * np.timedelta64(1, "h") if times is None else times
-    lat = np.arange(36.0, 44.01, 0.5) if lat is None else lat
-    lon = np.arange(5.0, 15.01, 0.5) if lon is None else lon
-    t_s, z, la, lo = np.meshgrid(
-        to_seconds(times), level_altitudes_m(levels_pa), lat, lon, indexing="ij"
-    )
-    if height_fn is not None:
-        z = z + height_fn(t_s, la, lo, z)
-    temp = us76(z)[0] if temperature_fn is None else temperature_fn(z)
-    dims = ("time", "level", "lat", "lon")
-    return xr.Dataset(
-        {
-            "u": (dims, np.broadcast_to(u_fn(t_s, z, la, lo), z.shape).astype(np.float32)),
-            "v": (dims, np.broadcast_to(v_fn(t_s, z, la, lo), z.shape).astype(np.float32)),
-            "t": (dims, np.broadcast_to(temp, z.shape).astype(np.float32)),
-            "zg": (dims, geopotential_altitude_m(z).astype(np.float32)),
-        },
-        coords={"time": times, "level": levels_pa, "lat": lat, "lon": lon},
-    )
-
-
-def perfect_forecast(analysis: xr.Dataset, inits, steps_h) -> xr.Dataset:
-    """Canonical forecast holding the analysis values at each valid time (init + step)."""
-    inits = np.asarray(inits, dtype="datetime64[ns]")
-    steps = np.asarray(steps_h, dtype=np.int64) * np.timedelta64(1, "h")
-    valid = inits[:, None] + steps[None, :]
-    parts = analysis.sel(time=valid.ravel())
-    out = {}
-    for k in ("u", "v", "t", "zg"):
-        a = parts[k].values.reshape(valid.shape + parts[k].shape[1:])
-        out[k] = (("init", "step", "level", "lat", "lon"), a)
-    return xr.Dataset(
-        out,
-        coords={
-            "init": inits,
-            "step": steps,
-            "level": analysis.level,
-            "lat": analysis.lat,
-            "lon": analysis.lon,
-        },
-    )
+from tests.conftest import LEVELS_PA, T0, analysis_world, level_altitudes_m, perfect_forecast
 
 
 def linear_world():
