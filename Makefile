@@ -26,8 +26,8 @@ setup: $(STAMP) ## create .venv and install the package with its test extra
 run: $(STAMP) ## every stage on the embedded default (writes the synthetic world first)
 	$(BIN)/balloon-pipeline run --config $(CONFIG)
 
-test: $(STAMP) ## the test suite (unit and end-to-end)
-	$(BIN)/python -m pytest
+test: $(STAMP) ## the test suite (unit and end-to-end), across the cores (pytest-xdist)
+	$(BIN)/python -m pytest -n auto --dist loadgroup
 
 lint: $(STAMP) ## ruff (check, format), import-linter contracts (layers, stages import no stage), mypy
 	$(BIN)/ruff check pipeline tests benchmarks

@@ -20,6 +20,9 @@ from pipeline.stages import build_db
 from pipeline.trajectory import integrate_ascents
 from tests.conftest import analysis_world, config_toml, perfect_forecast
 
+# the module's fixtures build one world: its tests stay on one xdist worker (make test)
+pytestmark = pytest.mark.xdist_group("build_db")
+
 FIRST_DAY = np.datetime64("2005-01-10", "ns")
 N_DAYS = 6
 LAT = np.arange(36.0, 44.01, 1.0)

@@ -68,7 +68,8 @@ def fetch_config(folder: Path, url: str, arco: Path | None = None, **sections) -
     )
 
 
-pytestmark = pytest.mark.usefixtures("quick_backoff")
+# the module's fixtures build one world: its tests stay on one xdist worker (make test)
+pytestmark = [pytest.mark.usefixtures("quick_backoff"), pytest.mark.xdist_group("fetch")]
 
 
 @pytest.fixture(scope="module")

@@ -22,6 +22,9 @@ from pipeline.hotair.relaxation import _FiniteDifferences, solve_relaxation
 from pipeline.hotair.shooting import solve_shooting, terminal_position
 from tests.conftest import ROOT, run_cli
 
+# the module's fixtures build one world: its tests stay on one xdist worker (make test)
+pytestmark = pytest.mark.xdist_group("hotair")
+
 S0 = np.array([-2000.0, -3000.0, 13_000.0, 0.0, 250.0, 300.0, 40.0])
 TARGET = (0.0, 0.0, 13_000.0)
 EQ31 = ScaledParams(0.013469, 0.006851, -0.000599, 0.139032, -0.042376, 0.003931)

@@ -13,6 +13,9 @@ from pipeline.report import Reporter
 from tests.conftest import ROOT, run_main
 from tests.test_writers import canonical_analysis, canonical_forecast
 
+# the module's fixtures build one world: its tests stay on one xdist worker (make test)
+pytestmark = pytest.mark.xdist_group("inspect")
+
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):

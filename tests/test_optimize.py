@@ -15,6 +15,9 @@ from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.probability import free_lift_grid, optimize_free_lift
 from tests.conftest import analysis_world, perfect_forecast
 
+# the module's fixtures build one world: its tests stay on one xdist worker (make test)
+pytestmark = pytest.mark.xdist_group("optimize")
+
 SITE_LAT, SITE_LON = 40.0, 10.0
 V_HAT_M_S = 5.0  # reference rate of climb at F_L = 0.12, constant with altitude
 F_REF = 0.12

@@ -46,6 +46,9 @@ from pipeline.report import Reporter
 from pipeline.stages import record
 from tests.conftest import config_toml, verify_recordings
 
+# the module's fixtures build one world: its tests stay on one xdist worker (make test)
+pytestmark = pytest.mark.xdist_group("recording")
+
 LEADS_H = (30, 18, 6)
 DAYS = [dt.date(2007, 1, 15) + dt.timedelta(days=i) for i in range(3)]
 FREE_LIFT = np.linspace(0.06, 0.25, 21)

@@ -26,6 +26,9 @@ from pipeline.stages import synth
 from pipeline.stages.synth import world_parameters
 from tests.conftest import ROOT, config_toml, run_cli
 
+# the module's fixtures build one world: its tests stay on one xdist worker (make test)
+pytestmark = pytest.mark.xdist_group("synthetic")
+
 LEVEL_250 = 25_000.0
 
 

@@ -37,7 +37,9 @@ from pipeline.verification.sounding import predict_track
 from tests.conftest import TINY_DATA, VERIFY_CSV_COLUMNS, run_main, tiny_config
 from tests.test_soundings import QC_ATTRS
 
-pytestmark = pytest.mark.slow  # the module's world runs build-db, fit-stats, 3 x verify (~15 s)
+# the module's world runs build-db, fit-stats and 3 x verify-sounding (~40 s): its tests stay
+# on one xdist worker (make test)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("verify_gridded")]
 
 SITE_LAT, SITE_LON = 39.93, 9.70
 DAYS = ("2005-02-01", "2005-02-02", "2005-02-03", "2005-02-04", "2005-02-05")

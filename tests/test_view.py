@@ -31,6 +31,9 @@ import rerun as rr
 from pipeline.cli import build_parser
 from tests.conftest import ROOT
 
+# the module's fixtures build one world: its tests stay on one xdist worker (make test)
+pytestmark = pytest.mark.xdist_group("view")
+
 MARKER_RGB = (230, 30, 30)
 LINE_RGB = (30, 200, 60)
 BROWSER_TIMEOUT_S = 240.0
