@@ -20,7 +20,7 @@ from pipeline.hotair.linearise import ScaledParams, fit_heat_fluxes, scale_param
 from pipeline.hotair.model import NonlinearModel, fly_schedule
 from pipeline.hotair.relaxation import _FiniteDifferences, solve_relaxation
 from pipeline.hotair.shooting import solve_shooting, terminal_position
-from tests.conftest import ROOT, run_cli
+from tests.conftest import ROOT, run_main
 
 # the module's fixtures build one world: its tests stay on one xdist worker (make test)
 pytestmark = pytest.mark.xdist_group("hotair")
@@ -198,7 +198,7 @@ def test_wind_matrix_hurwitz():
 
 @pytest.mark.slow
 def test_hotair_command_end_to_end(tmp_path):
-    res = run_cli(
+    res = run_main(
         "hotair", "--config", str(ROOT / "configs" / "das2003.toml"), "--out", str(tmp_path)
     )
     assert res.returncode == 0, res.stderr
@@ -220,7 +220,7 @@ def test_hotair_command_end_to_end(tmp_path):
         assert ds["z_m"].attrs["units"] == "m"
     assert (tmp_path / "recordings" / "hotair.rrd").stat().st_size > 10_000
 
-    res = run_cli(
+    res = run_main(
         "hotair",
         "--config",
         str(ROOT / "configs" / "das2003.toml"),
@@ -242,10 +242,10 @@ def test_hotair_bad_config_exits_2(tmp_path):
         .read_text()
         .replace("drift_ratio = 0.8", "drift_rattio = 0.8")
     )
-    res = run_cli("hotair", "--config", str(bad))
+    res = run_main("hotair", "--config", str(bad))
     assert res.returncode == 2
     assert "balloon.drift_rattio" in res.stderr and len(res.stderr.strip().splitlines()) == 1
-    res = run_cli(
+    res = run_main(
         "hotair",
         "--config",
         str(ROOT / "configs" / "das2003.toml"),

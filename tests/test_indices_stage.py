@@ -16,7 +16,7 @@ from pipeline.days import all_days, altitude_grid, history_days, source_names
 from pipeline.errors import InputError
 from pipeline.report import Reporter
 from pipeline.stages import indices
-from tests.conftest import run_cli
+from tests.conftest import run_main
 from tests.test_fit_stats import write_config, write_trajectories
 
 # the 12-day table of tests/test_stats_indices.py: rows sounding, fc-18, fc-06; then actual
@@ -152,12 +152,12 @@ def test_missing_trajectories_is_an_input_error(cfg):
 
 def test_both_stages_via_cli(cfg):
     path = str(cfg.path)
-    missing = run_cli("indices", "--config", path)
+    missing = run_main("indices", "--config", path)
     assert missing.returncode == 2 and "build-db" in missing.stderr
     lat, lon, t_h = table_world(cfg)
     write_trajectories(cfg, lat, lon, t_h)
     for command in ("fit-stats", "indices"):
-        done = run_cli(command, "--config", path)
+        done = run_main(command, "--config", path)
         assert done.returncode == 0, done.stderr
     assert "Table 1" in done.stdout and "Sounding data" in done.stdout
     for name in ("error_stats.nc", "indices.csv", "thresholds.csv", "manifest.json"):

@@ -24,7 +24,7 @@ from pipeline.io.readers import open_analysis, open_forecast
 from pipeline.report import Reporter
 from pipeline.stages import synth
 from pipeline.stages.synth import world_parameters
-from tests.conftest import ROOT, config_toml, run_cli
+from tests.conftest import ROOT, config_toml, run_main
 
 # the module's fixtures build one world: its tests stay on one xdist worker (make test)
 pytestmark = pytest.mark.xdist_group("synthetic")
@@ -282,7 +282,7 @@ def test_ensure_world_is_idempotent_and_needs_the_marker(tmp_path):
 
 def test_synth_cli_end_to_end(tmp_path, capsys):
     config = write_config(tmp_path, seed=11, history_end=SHORT)
-    proc = run_cli("synth", "--config", str(config))
+    proc = run_main("synth", "--config", str(config))
     assert proc.returncode == 0, proc.stderr
     assert "SYNTHETIC world statistics" in proc.stdout
     assert "fc-66 - analysis" in proc.stdout
