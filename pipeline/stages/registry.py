@@ -191,6 +191,10 @@ STAGE_LIST: tuple[Stage, ...] = (
             ),
             DRY_RUN,
             Option(
+                ("--json",),
+                {"dest": "json_plan", "action": "store_true", "help": "with --dry-run: as JSON"},
+            ),
+            Option(
                 ("--jobs",), {"type": int, "default": 4, "help": "parallel downloads (default 4)"}
             ),
             DAY,
