@@ -22,10 +22,10 @@ from pipeline.fetch import command, ncei, ncei_analysis
 from pipeline.fetch.download import Downloader, retry_after_s
 from pipeline.fetch.needs import needs_of
 from pipeline.report import Reporter
-from tests.conftest import ROOT
+from tests.conftest import ROOT, tiny_config
 from tests.fetch_servers import SHIFT, tiny_analysis, tiny_forecast, write_zarr
 from tests.ncss_server import Archive, serve_ncss
-from tests.test_fetch import DAYS, ERA5_LEVELS, fetch_config, tiny_config
+from tests.test_fetch import DAYS, ERA5_LEVELS, fetch_config
 
 pytestmark = pytest.mark.usefixtures("quick_backoff")
 
