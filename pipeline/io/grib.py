@@ -153,7 +153,8 @@ class Message:
 def _grib2_sections(blob, start: int, end: int) -> tuple[int, bool | None]:
     """(fields, wanted) of the GRIB2 message ``blob[start:end]`` from its sections 4."""
     discipline = blob[start + 6]
-    at, fields, wanted = start + 16, 0, False
+    at, fields = start + 16, 0
+    wanted: bool | None = False
     while at + 5 <= end - 4:
         size = int.from_bytes(blob[at : at + 4], "big")
         if size < 5:

@@ -93,11 +93,12 @@ def read_soundings(path: str | Path, skipped: list[str] | None = None) -> list[S
 
 def open_sounding(path: str | Path, launch=None, skipped: list[str] | None = None) -> Sounding:
     """One sounding from ``path``, format detected: the one released nearest ``launch``
-    (datetime-like) when the file holds several, otherwise the first; the bad records of the
-    file are named in ``skipped``."""
+    (datetime-like) when the file holds several with launch times, otherwise the first; the
+    bad records of the file are named in ``skipped``."""
     soundings = read_soundings(path, skipped)
-    if launch is None or len(soundings) == 1:
+    timed = [(s.launch_time, s) for s in soundings if s.launch_time is not None]
+    if launch is None or len(soundings) == 1 or not timed:
         return soundings[0]
     when = np.datetime64(launch, "ns")
-    gaps = [abs(s.launch_time - when) for s in soundings]
-    return soundings[int(np.argmin(gaps))]
+    gaps = [abs(launch_time - when) for launch_time, _ in timed]
+    return timed[int(np.argmin(gaps))][1]
