@@ -30,8 +30,9 @@ from pipeline.atmosphere.wind_field import AnalysisField, ForecastField, to_seco
 from pipeline.balloon.ascent import reference_profile
 from pipeline.config import load_config
 from pipeline.constants import R_EARTH_M
-from pipeline.coverage import data_availability, input_paths
+from pipeline.coverage import data_availability
 from pipeline.days import all_days, altitude_grid, history_days, source_names
+from pipeline.io.inputs import input_paths
 from pipeline.io.readers import open_cached
 from pipeline.report import Reporter
 from pipeline.stages import build_db

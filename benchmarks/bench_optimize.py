@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.config import load_config
-from pipeline.coverage import input_paths
 from pipeline.days import altitude_grid, history_days
+from pipeline.io.inputs import input_paths
 from pipeline.optimization.blocks import BLOCK_DAYS, optimize_block
 from pipeline.optimization.plan import make_plan
 from pipeline.outputs import lead_source

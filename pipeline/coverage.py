@@ -1,33 +1,22 @@
-"""Which data a launch day needs and whether the inputs hold it (DESIGN 4.3).
+"""Which data a flight needs and whether the data hold it (DESIGN 4.3): one rule for build-db,
+optimize, nightly, fetch, verify-sounding and the synthetic world.
 
-One rule for every stage: "fc-LL" is the latest run on the data's init hours at or before
-launch - LL; the analyses must bracket the flight without a gap longer than 1.5 analysis
-steps; a forecast run's steps must bracket the flight. Times in seconds since 1970 UTC.
+"fc-LL" is the latest run on the data's init hours at or before launch - LL; the analyses
+must bracket the flight without a gap longer than MAX_GAP_STEPS analysis steps; a forecast
+run's steps must bracket the flight. Pure functions of times in seconds since 1970 UTC
+(:mod:`pipeline.timeaxis`) and of datasets' time coordinates.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from pipeline.atmosphere.wind_field import to_seconds
-from pipeline.io.readers import expand_paths
+from pipeline.outputs import lead_source
+from pipeline.timeaxis import iso, step_seconds, to_datetime64, to_seconds
 
 DAY_S = 86_400.0
-
-
-def input_paths(cfg) -> tuple[tuple[Path, ...], tuple[Path, ...]]:
-    """The analysis and forecast files the config's ``[data]`` globs match (DataError if none)."""
-    return (
-        tuple(expand_paths(str(cfg.resolve(cfg.data.analysis)))),
-        tuple(expand_paths(str(cfg.resolve(cfg.data.forecast)))),
-    )
-
-
-def iso(t_s) -> str:
-    """A time in seconds since 1970 as ISO text to the second."""
-    return str(np.datetime64(int(round(float(t_s))), "s"))
+MAX_GAP_STEPS = 1.5
+"""Longest gap between two analyses inside a flight, in analysis steps."""
 
 
 def forecast_inits_s(init_all_s: np.ndarray, target_s: np.ndarray) -> np.ndarray:
@@ -49,11 +38,25 @@ def brackets(axis_s: np.ndarray, lo_s: np.ndarray, hi_s: np.ndarray, max_gap_s=N
     return ok
 
 
+def analysis_step_s(times_s: np.ndarray) -> float:
+    """The analyses' native step: the median spacing of their times (inf for one). [s]"""
+    return float(np.median(np.diff(times_s))) if times_s.size > 1 else np.inf
+
+
+def analyses_cover(times_s: np.ndarray, lo_s, hi_s) -> np.ndarray:
+    """Whether analyses at ``times_s`` bracket each [lo, hi] without a gap longer than
+    MAX_GAP_STEPS analysis steps. [s]"""
+    return brackets(times_s, lo_s, hi_s, MAX_GAP_STEPS * analysis_step_s(times_s))
+
+
+def run_covers(steps_s: np.ndarray, init_s, lo_s, hi_s) -> np.ndarray:
+    """Whether a run from ``init_s`` with steps ``steps_s`` (sorted) brackets each [lo, hi]. [s]"""
+    return brackets(steps_s, lo_s - init_s, hi_s - init_s)
+
+
 def analysis_availability(launch_s, top_s, ana) -> np.ndarray:
     """Per day "" or why the analyses do not cover launch .. launch + top_s ("actual")."""
-    a_times = to_seconds(ana["time"].values)
-    native_s = float(np.median(np.diff(a_times))) if a_times.size > 1 else np.inf
-    ok = brackets(a_times, launch_s, launch_s + top_s, 1.5 * native_s)
+    ok = analyses_cover(to_seconds(ana["time"].values), launch_s, launch_s + top_s)
     return np.array(
         [
             "" if ok[i] else f"analyses {iso(t)} .. {iso(t + top_s)} (actual) incomplete"
@@ -64,9 +67,8 @@ def analysis_availability(launch_s, top_s, ana) -> np.ndarray:
 
 
 def run_axes(fc) -> tuple[np.ndarray, np.ndarray]:
-    """(init times [s since 1970], steps [s]) of a canonical forecast dataset."""
-    steps_s = fc["step"].values.astype("timedelta64[ns]").astype(np.int64) / 1e9
-    return to_seconds(fc["init"].values), steps_s
+    """(init times [s since 1970], sorted steps [s]) of a canonical forecast dataset."""
+    return to_seconds(fc["init"].values), np.sort(step_seconds(fc["step"].values))
 
 
 def forecast_availability(launch_s, top_s, fc, leads_h) -> tuple[np.ndarray, dict]:
@@ -82,13 +84,13 @@ def forecast_availability(launch_s, top_s, fc, leads_h) -> tuple[np.ndarray, dic
     for j, lead in enumerate(leads_h):
         init_s = forecast_inits_s(init_all, launch_s - lead * 3600.0)
         inits[lead] = init_s
-        no_steps = ~brackets(steps_s, launch_s - init_s, launch_s + top_s - init_s)
+        no_steps = ~run_covers(steps_s, init_s, launch_s, launch_s + top_s)
         for i in range(launch_s.size):
             if not np.isin(init_s[i], init_all):
-                reason[i, j] = f"forecast init {iso(init_s[i])} (fc-{lead:02d}) missing"
+                reason[i, j] = f"forecast init {iso(init_s[i])} ({lead_source(lead)}) missing"
             elif no_steps[i]:
                 reason[i, j] = (
-                    f"forecast {iso(init_s[i])} (fc-{lead:02d}) has no "
+                    f"forecast {iso(init_s[i])} ({lead_source(lead)}) has no "
                     f"steps to {(launch_s[i] + top_s - init_s[i]) / 3600:g} h"
                 )
     return reason, inits
@@ -138,3 +140,23 @@ def forecast_steps_needed(
         for i, a, b in zip(init_s, lo, hi, strict=True):
             runs.setdefault(float(i), set()).update(np.arange(a, b + step_s / 2, step_s).tolist())
     return {i: np.array(sorted(s)) for i, s in sorted(runs.items())}
+
+
+def gridded_times_needed(
+    launch_s,
+    flight_s: float,
+    sounding_lead_h: float,
+    analysis_step_s: float,
+    leads_h,
+    init_hours_utc,
+    forecast_step_s: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What one rectangular pair of datasets must hold for every launch: the analysis times
+    (:func:`analysis_times_needed`), the forecast run inits and the union of their steps
+    (:func:`forecast_steps_needed`): (datetime64[ns], datetime64[ns], steps [s])."""
+    analyses = np.unique(
+        np.concatenate(analysis_times_needed(launch_s, flight_s, sounding_lead_h, analysis_step_s))
+    )
+    runs = forecast_steps_needed(launch_s, flight_s, leads_h, init_hours_utc, forecast_step_s)
+    steps_s = np.unique(np.concatenate(list(runs.values())))
+    return to_datetime64(analyses), to_datetime64(list(runs)), steps_s

@@ -7,8 +7,14 @@ import datetime as dt
 
 import numpy as np
 
+from pipeline.balloon.ascent import (
+    AscentProfile,
+    flight_duration_s,
+    reference_profile,
+    scale_factor,
+)
 from pipeline.config import Config, Schedule, Stats
-from pipeline.errors import ConfigError
+from pipeline.outputs import lead_source
 
 
 def _dates(start: dt.date, end: dt.date) -> list[dt.date]:
@@ -56,29 +62,19 @@ def altitude_grid(stats: Stats, site_altitude_m: float = 0.0) -> np.ndarray:
 def source_names(schedule: Schedule) -> list[str]:
     """Trajectory sources in database order: "sounding", "fc-66" ... "fc-06", "actual"."""
     leads = sorted(schedule.forecast_leads_h, reverse=True)
-    return ["sounding", *[f"fc-{lead:02d}" for lead in leads], "actual"]
+    return ["sounding", *[lead_source(lead) for lead in leads], "actual"]
 
 
-def reference_ascent(cfg: Config, altitude_m: np.ndarray):
-    """The reference ascent of ``cfg.balloon`` on ``altitude_m`` from the site
-    (:func:`pipeline.balloon.ascent.reference_profile`); ConfigError if it cannot rise."""
-    from pipeline.balloon.ascent import reference_profile
-
-    try:
-        return reference_profile(cfg.balloon, altitude_m, cfg.site.altitude_m)
-    except ValueError as err:
-        raise ConfigError(f"{cfg.path}: balloon: {err}") from None
+def reference_ascent(cfg: Config, altitude_m: np.ndarray) -> AscentProfile:
+    """The reference ascent of ``cfg.balloon`` on ``altitude_m`` [m] from the site
+    (:func:`pipeline.balloon.ascent.reference_profile`; the balloon rises: checked at load)."""
+    return reference_profile(cfg.balloon, altitude_m, cfg.site.altitude_m)
 
 
 def slowest_flight_s(cfg: Config) -> float:
     """Duration of the slowest ascent the config allows (free_lift_min) to the top of the
-    grid, t_h_hat / k (Eq. 11), the window a day's data must cover. [s]"""
-    from pipeline.balloon.ascent import scale_factor
-
+    grid (Eq. 11): the window a day's data must cover. [s]"""
     b = cfg.balloon
     profile = reference_ascent(cfg, altitude_grid(cfg.stats, cfg.site.altitude_m))
-    try:
-        k = float(scale_factor(b.free_lift_min, b.reference_free_lift, b))
-    except ValueError as err:
-        raise ConfigError(f"{cfg.path}: balloon: {err}") from None
-    return float(np.ceil(np.nanmax(profile.t_h_s) / k))
+    k = float(scale_factor(b.free_lift_min, b.reference_free_lift, b))
+    return flight_duration_s(profile.t_h_s, k)

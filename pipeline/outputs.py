@@ -92,6 +92,34 @@ def day_recording_path(out_dir: Path, day: dt.date) -> Path:
     return out_dir / RECORDINGS_DIR / f"{day.isoformat()}.rrd"
 
 
+SYNTHETIC_WORLD = "SYNTHETIC world"
+"""The one label of synthetic data in every title, report, table and recording."""
+
+
 def synthetic_label(synthetic: bool) -> str:
-    """ " (SYNTHETIC world)" when the data are synthetic, else ""."""
-    return " (SYNTHETIC world)" if synthetic else ""
+    """The suffix of a title: " (SYNTHETIC world)" when the data are synthetic, else ""."""
+    return f" ({SYNTHETIC_WORLD})" if synthetic else ""
+
+
+def data_label(synthetic: bool) -> str:
+    """What the data are, for a table or a recording: "SYNTHETIC world, not real data" or
+    "real data"."""
+    return f"{SYNTHETIC_WORLD}, not real data" if synthetic else "real data"
+
+
+CF_CONVENTIONS = "CF-1.8"
+"""The ``Conventions`` of every netCDF file the package writes."""
+
+
+def product_attrs(cfg, *, title: str, history: str, source: str, **extra) -> dict:
+    """Global attributes of an output netCDF: ``Conventions`` (CF_CONVENTIONS), ``title``,
+    ``history``, ``source``, ``config_sha256`` of ``cfg``, then ``extra`` in order (the
+    ``synthetic`` flag 0/1 among them where the data can be synthetic)."""
+    return {
+        "Conventions": CF_CONVENTIONS,
+        "title": title,
+        "history": history,
+        "source": source,
+        "config_sha256": cfg.sha256,
+        **extra,
+    }

@@ -53,6 +53,9 @@ import xarray as xr
 from scipy.signal import lfilter
 
 from pipeline.constants import G0_M_S2, R_DRY_AIR_J_KG_K, R_EARTH_M
+from pipeline.coverage import gridded_times_needed
+from pipeline.outputs import SYNTHETIC_WORLD, lead_source
+from pipeline.timeaxis import to_seconds
 
 OMEGA_EARTH_RAD_S = 7.2921159e-5
 """Earth's rotation rate [rad s-1] (IERS)."""
@@ -299,38 +302,16 @@ def world_spec(params: WorldParameters) -> WorldSpec:
     """Grid, levels and the times actually needed by every launch day of ``params``."""
     sy = params.synthetic
     days = params.days
-    # analyses: from the sounding hour to the end of the ascent, on multiples of the step
-    a_step = sy.analysis_step_h
-    start = days - _hours(params.sounding_lead_h)
-    end = days + _hours(sy.ascent_window_h)
-    hour = np.timedelta64(1, "h")
-    h0 = np.floor(_hours_since_epoch(start) / a_step).astype(np.int64) * a_step
-    h1 = np.ceil(_hours_since_epoch(end) / a_step).astype(np.int64) * a_step
-    offsets = np.arange(0, int((h1 - h0).max()) + 1, a_step)
-    window = h0[:, None] + offsets[None, :]
-    a_hours = np.unique(window[window <= h1[:, None]])
-    analysis_times = (np.datetime64("1970-01-01T00", "h") + a_hours * hour).astype("datetime64[ns]")
-    # forecasts: latest init (at forecast_inits_utc) at or before launch - lead
-    init_hours = np.array(sorted(sy.forecast_inits_utc))
-    inits, steps = [], []
-    f_step = sy.forecast_step_h
-    for lead in params.forecast_leads_h:
-        target = days - _hours(lead)
-        day0 = target.astype("datetime64[D]")
-        hod = (target - day0) // hour
-        idx = np.searchsorted(init_hours, hod, side="right") - 1
-        prev_day = idx < 0
-        init = (day0 - prev_day.astype(int) * np.timedelta64(1, "D")).astype("datetime64[h]") + (
-            init_hours[np.where(prev_day, -1, idx)] * hour
-        )
-        first = (days - init) // hour
-        s0 = np.floor(first / f_step).astype(int) * f_step
-        s1 = np.ceil((first + sy.ascent_window_h) / f_step).astype(int) * f_step
-        inits.append(init)
-        for a, b in set(zip(s0.tolist(), s1.tolist(), strict=True)):
-            steps.append(np.arange(a, b + 1, f_step))
-    forecast_inits = np.unique(np.concatenate(inits)).astype("datetime64[ns]")
-    forecast_steps = np.unique(np.concatenate(steps)).astype(np.int64)
+    analysis_times, forecast_inits, steps_s = gridded_times_needed(
+        to_seconds(days),
+        sy.ascent_window_h * 3600.0,
+        params.sounding_lead_h,
+        sy.analysis_step_h * 3600.0,
+        params.forecast_leads_h,
+        sy.forecast_inits_utc,
+        sy.forecast_step_h * 3600.0,
+    )
+    forecast_steps = np.round(steps_s / 3600.0).astype(np.int64)
     return WorldSpec(
         lat=_grid_axis(params.site_lat, sy.half_width_deg, sy.grid_step_deg),
         lon=_grid_axis(params.site_lon, sy.half_width_deg, sy.grid_step_deg),
@@ -737,7 +718,7 @@ def world_statistics(
 def format_statistics(stats: dict) -> str:
     """A short table of world_statistics against the targets of issue 3."""
     lines = [
-        f"SYNTHETIC world statistics at 250 hPa ({stats['n_days']} launch days)",
+        f"{SYNTHETIC_WORLD} statistics at 250 hPa ({stats['n_days']} launch days)",
         f"{'quantity':<44}{'world':>10}  target",
         f"{'jet speed at the site, mean [m/s]':<44}{stats['jet_speed_mean_m_s']:>10.1f}  30-50",
         f"{'jet speed 5-95 % [m/s]':<44}"
@@ -747,13 +728,13 @@ def format_statistics(stats: dict) -> str:
     ]
     for lead, e in sorted(stats["error_by_lead"].items()):
         lines.append(
-            f"{f'fc-{lead:02d} - analysis, vector std [m/s]':<44}{e['std_m_s']:>10.2f}"
+            f"{f'{lead_source(lead)} - analysis, vector std [m/s]':<44}{e['std_m_s']:>10.2f}"
             f"  {e['configured_m_s']:.2f} +-15 %"
         )
     if "error_correlation" in stats:
         c = stats["error_correlation"]
         lines.append(
-            f"{'error correlation fc-{:02d} / fc-{:02d}'.format(*c['leads_h']):<44}"
+            f"{'error correlation {} / {}'.format(*map(lead_source, c['leads_h'])):<44}"
             f"{c['r']:>10.2f}  (shared fraction)"
         )
     lines.append(

@@ -38,9 +38,9 @@ import numpy as np
 from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.constants import R_DRY_AIR_J_KG_K
 from pipeline.errors import DataError
+from pipeline.timeaxis import step_seconds, to_datetime64, to_seconds
 
 _VARIABLES = ("u", "v", "t", "zg")
-_NS_PER_S = 1_000_000_000
 
 
 class FieldSample(NamedTuple):
@@ -58,18 +58,6 @@ class FieldSample(NamedTuple):
     """Air density p / (R_dry T) [kg m-3]."""
     inside: np.ndarray
     """False above the top level, outside the region or outside the time span."""
-
-
-def to_seconds(t) -> np.ndarray:
-    """Seconds since 1970-01-01 UTC (float64) of datetime64 values or of numbers (as given)."""
-    a = np.asarray(t)
-    if np.issubdtype(a.dtype, np.datetime64):
-        return a.astype("datetime64[ns]").astype(np.int64) / _NS_PER_S
-    return a.astype(np.float64)
-
-
-def _to_datetime64(t_s) -> np.ndarray:
-    return (np.round(np.asarray(t_s, dtype=np.float64) * _NS_PER_S)).astype("datetime64[ns]")
 
 
 def _canonical(ds, what: str):
@@ -386,12 +374,12 @@ def _bracket(times_s: np.ndarray, start_s: np.ndarray, end_s: np.ndarray, what: 
     if np.any(bad):
         j = int(np.argmax(bad))
         cover = (
-            f"{_to_datetime64(times_s[0])} .. {_to_datetime64(times_s[-1])}"
+            f"{to_datetime64(times_s[0])} .. {to_datetime64(times_s[-1])}"
             if times_s.size
             else "nothing"
         )
         raise DataError(
-            f"{what}: no data around {_to_datetime64(start_s[j])} .. {_to_datetime64(end_s[j])} "
+            f"{what}: no data around {to_datetime64(start_s[j])} .. {to_datetime64(end_s[j])} "
             f"(the data cover {cover})"
         )
     return i0, i1
@@ -487,12 +475,12 @@ class ForecastField(_PressureLevelField):
                 raise DataError(f"forecast: dataset needs dim {dim!r}; dims are {tuple(ds.dims)}")
         ds = ds.sortby("init").sortby("step")
         init_all = to_seconds(ds["init"].values)
-        step_all = ds["step"].values.astype("timedelta64[ns]").astype(np.int64) / _NS_PER_S
+        step_all = step_seconds(ds["step"].values)
         init_s = np.atleast_1d(to_seconds(inits))
         pos = np.minimum(np.searchsorted(init_all, init_s), max(init_all.size - 1, 0))
         missing = (init_all.size == 0) | (init_all[pos] != init_s)
         if np.any(missing):
-            bad = _to_datetime64(init_s[np.argmax(missing)])
+            bad = to_datetime64(init_s[np.argmax(missing)])
             raise DataError(f"forecast: init {bad} not in the data")
         if valid_start is None:
             i0 = np.zeros(init_s.size, dtype=np.int64)

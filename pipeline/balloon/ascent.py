@@ -129,6 +129,13 @@ def scale_factor(free_lift, reference_free_lift: float, balloon: Balloon):
     return np.sqrt(lift / lift_hat)
 
 
+def flight_duration_s(t_h_hat_s, k=1.0) -> float:
+    """Time from launch to the highest altitude the reference ascent ``t_h_hat_s`` reaches,
+    flown at scale factor ``k`` (Eq. 11: t_h = t_h_hat / k), rounded up to the second: the
+    window a flight's data must cover. [s]"""
+    return float(np.ceil(np.nanmax(t_h_hat_s) / k))
+
+
 def balloon_volume_m3(gas_mass, temperature_gas_k, pressure_pa, balloon: Balloon):
     """Gas-law volume V = M_gas R T_gas / (p M_gas_molar) of the partly inflated envelope. [m3]"""
     molar = GAS_MOLAR_MASS_KG_MOL[balloon.gas]

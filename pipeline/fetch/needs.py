@@ -17,7 +17,7 @@ import numpy as np
 from pipeline.atmosphere.standard import pressure_pa
 from pipeline.atmosphere.wind_field import to_seconds
 from pipeline.coverage import analysis_times_needed, forecast_steps_needed, iso
-from pipeline.days import all_days, altitude_grid, launch_time, reference_ascent
+from pipeline.days import all_days, launch_time, slowest_flight_s
 from pipeline.errors import ConfigError, DataError
 
 
@@ -82,19 +82,6 @@ def standard_altitude_m(p_hpa: float) -> float:
     return float(np.interp(-p_hpa, -p, z))
 
 
-def flight_duration_s(cfg) -> float:
-    """The slowest ascent (free_lift_min) from the site to stats.altitude_top_m [s] (Eq. 11)."""
-    from pipeline.balloon.ascent import scale_factor
-
-    b = cfg.balloon
-    t_h = reference_ascent(cfg, altitude_grid(cfg.stats, cfg.site.altitude_m)).t_h_s
-    try:
-        k = float(scale_factor(b.free_lift_min, b.reference_free_lift, b))
-    except ValueError as err:
-        raise ConfigError(f"{cfg.path}: balloon: {err}") from None
-    return float(np.ceil(np.nanmax(t_h) / min(k, 1.0)))
-
-
 def needs_of(cfg, day: dt.date | None = None, with_config_days: bool = False) -> Needs:
     """The needs of every history and campaign day of ``cfg``, or of ``day`` alone, or of
     both (``with_config_days``)."""
@@ -108,7 +95,7 @@ def needs_of(cfg, day: dt.date | None = None, with_config_days: bool = False) ->
     )
     return Needs(
         launch_s=to_seconds(days),
-        flight_s=flight_duration_s(cfg),
+        flight_s=slowest_flight_s(cfg),
         leads_h=tuple(cfg.schedule.forecast_leads_h),
         sounding_lead_h=float(cfg.schedule.sounding_lead_h),
         altitude_top_m=cfg.stats.altitude_top_m,

@@ -19,6 +19,7 @@ from pipeline.hotair.linearise import ScaledParams
 from pipeline.hotair.model import STATE_NAMES, NonlinearModel, fly_schedule
 from pipeline.hotair.refine import Plan, PlannerSettings, plan_trajectory
 from pipeline.io.atomic import write_json_atomic, write_netcdf_arrays_atomic
+from pipeline.outputs import product_attrs
 from pipeline.report import Reporter
 
 PARAM_NAMES = ("a1", "b1", "c1", "a2", "b2", "c2")
@@ -212,14 +213,13 @@ def plan_netcdf(plan: Plan, cfg: HotAirConfig) -> tuple[dict, dict]:
     }
     return (
         coords | data,
-        {
-            "Conventions": "CF-1.8",
-            "title": "hot-air balloon optimal trajectory plan",
-            "source": "balloon-pipeline hotair (Das, Mukherjee & Cameron 2003)",
-            "history": f"written by balloon-pipeline hotair from {cfg.path.name}",
-            "config_sha256": cfg.sha256,
-            "lambda6_switch": float(plan.runs[-1].problem.lambda6_switch),
-        },
+        product_attrs(
+            cfg,
+            title="hot-air balloon optimal trajectory plan",
+            history=f"written by balloon-pipeline hotair from {cfg.path.name}",
+            source="balloon-pipeline hotair (Das, Mukherjee & Cameron 2003)",
+            lambda6_switch=float(plan.runs[-1].problem.lambda6_switch),
+        ),
     )
 
 

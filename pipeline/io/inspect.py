@@ -24,6 +24,7 @@ import xarray as xr
 from pipeline.errors import DataError, InputError
 from pipeline.io.readers import check_region, expand_paths, grid_spacing_deg, open_dataset_any
 from pipeline.io.soundings import detect_format, path_length_m, read_soundings
+from pipeline.outputs import SYNTHETIC_WORLD
 from pipeline.report import Reporter
 
 MAX_LISTED = 12
@@ -67,7 +68,7 @@ def _variable(ds: xr.Dataset, name: str) -> str:
 def describe_gridded(path: Path, site=None) -> str:
     """Description of a netCDF/GRIB analysis or forecast; DataError for an unusable file."""
     kind, ds = open_dataset_any(path)
-    label = " SYNTHETIC" if ds.attrs.get("synthetic") else ""
+    label = f" {SYNTHETIC_WORLD}" if ds.attrs.get("synthetic") else ""
     lines = [f"{path}: {kind}{label}"]
     if label:
         params = {k: v for k, v in ds.attrs.items() if k not in ("synthetic", "Conventions")}

@@ -21,6 +21,7 @@ import xarray as xr
 from pipeline.constants import G0_M_S2
 from pipeline.errors import InputError
 from pipeline.io.atomic import write_netcdf_atomic
+from pipeline.outputs import CF_CONVENTIONS
 
 PACK_FILL = np.int16(-32767)
 """_FillValue of packed variables (as the CDS writes it)."""
@@ -67,7 +68,7 @@ def _netcdf_attr(value: object) -> object | None:
 
 
 def _global_attrs(ds: xr.Dataset, attrs: Mapping | None, source: str) -> dict:
-    merged = {"Conventions": "CF-1.6", "source": source} | dict(ds.attrs) | dict(attrs or {})
+    merged = {"Conventions": CF_CONVENTIONS, "source": source} | dict(ds.attrs) | dict(attrs or {})
     out = {k: _netcdf_attr(v) for k, v in merged.items()}
     return {k: v for k, v in out.items() if v is not None}
 

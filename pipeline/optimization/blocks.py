@@ -14,10 +14,12 @@ import dataclasses
 import numpy as np
 
 from pipeline.compute import map_blocks
-from pipeline.coverage import analysis_availability, forecast_availability, input_paths, iso
+from pipeline.coverage import analysis_availability, forecast_availability
+from pipeline.io.inputs import input_paths
 from pipeline.io.readers import open_cached
 from pipeline.optimization.flights import DayPlan, first_gap_m, optimize_days
 from pipeline.outputs import ERROR_STATS_NAME, FAILURE, PENDING, SUCCESS, UNKNOWN, lead_source
+from pipeline.timeaxis import iso, to_datetime64, to_seconds
 
 BLOCK_DAYS = 32
 """Launch days per dask task: their (day, lead, free lift) trajectories fly in one call."""
@@ -47,11 +49,11 @@ def optimize_block(
     (the analyses end before it) or "unknown". A day without any forecast run is skipped,
     with the reason. ``issued_f_opt``: {YYYY-MM-DD: f_opt (L,)} of decisions already issued.
     """
-    from pipeline.atmosphere.wind_field import AnalysisField, ForecastField, to_seconds
+    from pipeline.atmosphere.wind_field import AnalysisField, ForecastField
 
     days = np.asarray(days, dtype="datetime64[ns]")
     ana, fc = open_cached("analysis", analysis_paths), open_cached("forecast", forecast_paths)
-    flight_s = float(np.ceil(np.nanmax(plan.t_h_s(plan.free_lift[0]))))  # slowest ascent
+    flight_s = plan.slowest_flight_s()
     launch_s = to_seconds(days)
     fc_reason, inits = forecast_availability(launch_s, flight_s, fc, plan.leads_h)
     some = (fc_reason == "").any(axis=1)
@@ -63,7 +65,7 @@ def optimize_block(
     t_end = days + np.timedelta64(int(flight_s), "s")
     n_days, n_leads = days.size, plan.leads_h.size
     fc_ok = (fc_reason == "").ravel()
-    init_ns = (inits_s.ravel()[fc_ok] * 1e9).astype(np.int64).astype("datetime64[ns]")
+    init_ns = to_datetime64(inits_s.ravel()[fc_ok])
     fc_field = ForecastField.from_dataset(
         fc, init_ns, np.repeat(days, n_leads)[fc_ok], np.repeat(t_end, n_leads)[fc_ok]
     )

@@ -14,6 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from pipeline.balloon.ascent import flight_duration_s
 from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.probability import optimize_free_lift, p_good, p_hat
 from pipeline.stats.zones import zone_outcome
@@ -55,6 +56,10 @@ class DayPlan:
         """t_h at each free lift: t_h_hat / k (Eq. 11), shape (*free_lift.shape, A). [s]"""
         k = np.asarray(self.scale(np.asarray(free_lift, dtype=float)), dtype=float)
         return self.t_h_hat_s / k[..., None]
+
+    def slowest_flight_s(self) -> float:
+        """Duration of the slowest ascent of the free-lift grid (its lowest free lift). [s]"""
+        return flight_duration_s(self.t_h_hat_s, float(self.scale(self.free_lift.min())))
 
 
 def fly(integrate, field, launch_s, plan: DayPlan, t_h_s: np.ndarray, run):

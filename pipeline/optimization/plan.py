@@ -7,7 +7,6 @@ import functools
 import numpy as np
 
 from pipeline.days import reference_ascent
-from pipeline.errors import ConfigError
 from pipeline.io import products
 from pipeline.optimization.flights import DayPlan
 from pipeline.outputs import ERROR_STATS_NAME, lead_source
@@ -34,7 +33,7 @@ def make_plan(
 
     b = cfg.balloon
     profile = reference_ascent(cfg, altitude_m)
-    plan = DayPlan(
+    return DayPlan(
         altitude_m=altitude_m,
         t_h_hat_s=np.asarray(profile.t_h_s, dtype=float),
         free_lift=free_lift_grid(
@@ -52,8 +51,3 @@ def make_plan(
         reference_free_lift=b.reference_free_lift,
         site_altitude_m=cfg.site.altitude_m,
     )
-    try:
-        plan.scale(plan.free_lift)
-    except ValueError as err:
-        raise ConfigError(f"{cfg.path}: balloon: {err}") from None
-    return plan

@@ -10,22 +10,21 @@ from pipeline.balloon.gas import DM_LOWER_NOTE, gas_mass_kg, gas_mass_margins
 from pipeline.decision import launch_decision
 from pipeline.optimization.blocks import BlockResult
 from pipeline.optimization.flights import DayPlan
-from pipeline.outputs import DECISION_COLUMNS, DECISION_EXTRA_COLUMNS
+from pipeline.outputs import (
+    DECISION_COLUMNS,
+    DECISION_EXTRA_COLUMNS,
+    ERROR_STATS_NAME,
+    THRESHOLDS_NAME,
+    product_attrs,
+)
+from pipeline.timeaxis import iso_utc, to_seconds
 
 PER_LEAD = ("f_opt", "p_opt", "f_bar_min", "f_bar_max", "altitude_best", "actual_success")
 PER_ALTITUDE = ("p_good", "lat_pred", "lon_pred", "t_h", "lat_actual", "lon_actual")
 
 
-def iso_utc(t_s) -> np.ndarray:
-    """Times [s since 1970] as ISO 8601 UTC text, ``YYYY-MM-DDTHH:MM:SSZ``."""
-    secs = np.round(np.asarray(t_s, dtype=float)).astype(np.int64).astype("datetime64[s]")
-    return np.char.add(np.datetime_as_string(secs, unit="s"), "Z").astype(object)
-
-
 def decision_rows(cfg, result: BlockResult, thresholds: np.ndarray, leads_h: np.ndarray):
     """decisions.csv rows (DESIGN 4.4 columns first, then DECISION_EXTRA_COLUMNS)."""
-    from pipeline.atmosphere.wind_field import to_seconds
-
     n_days, n_leads = result.days.size, leads_h.size
     get = {k: result.arrays[k].reshape(-1) for k in result.arrays if result.arrays[k].ndim == 2}
     m_gas = gas_mass_kg(get["f_opt"], cfg.balloon)
@@ -118,17 +117,18 @@ def optimize_dataset(cfg, plan: DayPlan, result: BlockResult, synthetic: bool):
         },
     )
     ds.attrs.update(
-        {
-            "Conventions": "CF-1.8",
-            "title": "free-lift optimisation (Morani et al. 2009 Sec. III)",
-            "source": "balloon-pipeline optimize",
-            "config_sha256": cfg.sha256,
-            "synthetic": int(synthetic),
-            "p0": plan.p0,
-            "h1_m": plan.h1_m,
-            "h2_m": plan.h2_m,
-            "reference_free_lift": plan.reference_free_lift,
-            "dm_lower_note": DM_LOWER_NOTE,
-        }
+        product_attrs(
+            cfg,
+            title="free-lift optimisation (Morani et al. 2009 Sec. III)",
+            history="balloon-pipeline optimize",
+            source=f"analyses {cfg.data.analysis}, forecasts {cfg.data.forecast}; "
+            f"{ERROR_STATS_NAME}, {THRESHOLDS_NAME}",
+            synthetic=int(synthetic),
+            p0=plan.p0,
+            h1_m=plan.h1_m,
+            h2_m=plan.h2_m,
+            reference_free_lift=plan.reference_free_lift,
+            dm_lower_note=DM_LOWER_NOTE,
+        )
     )
     return ds

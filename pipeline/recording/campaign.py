@@ -22,6 +22,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from pipeline.io.products import outcome_value
+from pipeline.outputs import data_label, lead_source, synthetic_label
 from pipeline.recording.common import new_recording, save_recording, send_series
 from pipeline.recording.day import NO_DATA_COLOR, lead_colors
 
@@ -70,7 +71,7 @@ class CampaignData:
 
     @property
     def lead_names(self) -> list[str]:
-        return [f"fc-{int(lead):02d}" for lead in self.leads_h]
+        return [lead_source(lead) for lead in self.leads_h]
 
     def acted_on(self, values: np.ndarray) -> np.ndarray:
         """Per day the value of the update the board acts on ("" when none was usable)."""
@@ -201,11 +202,7 @@ def markdown_table(table: pd.DataFrame) -> str:
 def summary_markdown(data: CampaignData) -> str:
     """The campaign's label, dates, the lanes' key, counts and why updates had no data."""
     days = np.asarray(data.days, dtype="datetime64[D]")
-    label = (
-        "**SYNTHETIC WORLD** (embedded synthetic atmosphere, not real data)"
-        if data.synthetic
-        else "real data"
-    )
+    label = f"**{data_label(data.synthetic)}**"
     span = f"{days[0]} to {days[-1]}, {days.size} launch days" if days.size else "no days"
     d_idx, l_idx = np.nonzero(data.decision == "no-data")
     no_data = [
@@ -227,7 +224,7 @@ def summary_markdown(data: CampaignData) -> str:
 
 def post_flight_markdown(data: CampaignData) -> str:
     """The post-flight table (campaign.csv, Table 3) with the data label."""
-    label = "SYNTHETIC WORLD, not real data" if data.synthetic else "real data"
+    label = data_label(data.synthetic)
     shown = data.post_flight.drop(columns=["synthetic"], errors="ignore")
     return f"### Post-flight table ({label})\n\n" + markdown_table(shown)
 
@@ -235,7 +232,7 @@ def post_flight_markdown(data: CampaignData) -> str:
 def campaign_blueprint(data: CampaignData) -> rrb.Blueprint:
     """Decision and outcome lanes over P_opt and Brier plots (tabs), all on the campaign's
     range; the summary and log right; side panels collapsed."""
-    tag = " - SYNTHETIC" if data.synthetic else ""
+    tag = synthetic_label(data.synthetic)
     axis = _time_axis(data.days)
     brier_max = np.nanmax(
         running_brier_score(data.p_opt, outcome_value(data.actual_success)), initial=0.0

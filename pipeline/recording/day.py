@@ -26,7 +26,7 @@ import pandas as pd
 import rerun as rr
 import rerun.blueprint as rrb
 
-from pipeline.outputs import NO_DATA
+from pipeline.outputs import NO_DATA, data_label, lead_source, synthetic_label
 from pipeline.recording.common import (
     enu_km,
     new_recording,
@@ -132,7 +132,7 @@ class DayData:
 
     @property
     def lead_names(self) -> list[str]:
-        return [f"fc-{int(lead):02d}" for lead in self.leads_h]
+        return [lead_source(lead) for lead in self.leads_h]
 
 
 def lead_colors(n: int) -> np.ndarray:
@@ -222,7 +222,7 @@ def summary_markdown(data: DayData) -> str:
     """The decision table of the day (markdown): the data label, which update the board acts
     on, one row per forecast update, then why each update without data has none."""
     day = str(data.day.astype("datetime64[m]")).replace("T", " ")
-    label = "**SYNTHETIC WORLD** (not real data)" if data.synthetic else "real data"
+    label = f"**{data_label(data.synthetic)}**"
     issued = _times(data, data.issued_at)
     # a no-data update has no optimum: its f_opt is a fallback, its gas mass not a proposal
     optimum = np.where(np.asarray(data.decision) == NO_DATA, np.nan, 1.0)
@@ -616,7 +616,7 @@ def _log_summary(rec: rr.RecordingStream, data: DayData) -> None:
 def day_blueprint(data: DayData) -> rrb.Blueprint:
     """Table over map (3-D in a second tab) on the left; P_hat over the profiles on the right;
     side panels collapsed and no time panel (everything in a day's recording is static)."""
-    tag = " - SYNTHETIC" if data.synthetic else ""
+    tag = synthetic_label(data.synthetic)
     day = str(data.day.astype("datetime64[D]"))
     zoom = map_frame(data, ellipse_rings(data)[0]).zoom
     p_good, std = profile_frames(data)

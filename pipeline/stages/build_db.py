@@ -27,18 +27,20 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from pipeline.atmosphere.wind_field import AnalysisField, ForecastField, to_seconds
-from pipeline.balloon.ascent import AscentProfile
+from pipeline.atmosphere.wind_field import AnalysisField, ForecastField
+from pipeline.balloon.ascent import AscentProfile, flight_duration_s
 from pipeline.build_key import build_sha256
 from pipeline.compute import map_blocks
 from pipeline.config import Config
-from pipeline.coverage import data_availability, input_paths, iso
+from pipeline.coverage import data_availability
 from pipeline.days import all_days, altitude_grid, reference_ascent, source_names
 from pipeline.io.atomic import write_netcdf_atomic
+from pipeline.io.inputs import input_paths
 from pipeline.io.manifest import describe_inputs, update_manifest
 from pipeline.io.products import is_synthetic
 from pipeline.io.readers import check_region, open_cached
-from pipeline.outputs import TRAJECTORIES_NAME
+from pipeline.outputs import TRAJECTORIES_NAME, lead_source, product_attrs, synthetic_label
+from pipeline.timeaxis import iso, to_seconds
 from pipeline.trajectory import integrate_ascents
 
 BLOCK_DAYS = 32
@@ -78,7 +80,7 @@ def build_block(
     n_src, m = len(leads) + 2, profile.altitude_m.size
     ana, fc = open_cached("analysis", analysis_paths), open_cached("forecast", forecast_paths)
     launch_s = to_seconds(np.asarray(days, dtype="datetime64[ns]"))
-    top_s = float(np.nanmax(profile.t_h_s))
+    top_s = flight_duration_s(profile.t_h_s)  # build-db flies the reference free lift
     reason, inits = data_availability(
         launch_s, top_s, ana, fc, leads, sounding_lead_h=sc.sounding_lead_h
     )
@@ -124,7 +126,7 @@ def build_block(
         for r in np.flatnonzero(~fcf.finite_run):
             lead, i = leads[r // k], r % k
             if reason[ok[i]] == "":
-                reason[ok[i]] = f"NaN in forecast {iso(fc_inits[r])} (fc-{lead:02d})"
+                reason[ok[i]] = f"NaN in forecast {iso(fc_inits[r])} ({lead_source(lead)})"
     good = reason[ok] == ""
     days = np.asarray(days, dtype="datetime64[ns]")
     skipped = {
@@ -289,23 +291,22 @@ def run(cfg: Config, rep, **options) -> list[Path]:
     skipped = {d: why for r in results for d, why in r.skipped.items()}
     synthetic = int(is_synthetic(cfg, ana, fc))
     version = metadata.version("balloon-pipeline")
-    attrs = {
-        "Conventions": "CF-1.8",
-        "title": "Balloon ascent trajectories per launch day and wind source",
-        "history": f"balloon-pipeline {version} build-db --config {cfg.path.name}",
-        "source": f"analyses {cfg.data.analysis}, forecasts {cfg.data.forecast}"
-        + (" (SYNTHETIC world)" if synthetic else ""),
-        "config_sha256": cfg.sha256,
-        "build_sha256": build_hash,
-        "synthetic": synthetic,
-        "ascent_model": cfg.balloon.model,
-        "reference_free_lift": cfg.balloon.reference_free_lift,
-        "ceiling_m": profile.ceiling_m,
-        "integration_scheme": f"{SCHEME}; {SUBSTEPS} step(s) per altitude interval",
-        "launch_lat": cfg.site.lat,
-        "launch_lon": cfg.site.lon,
-        "launch_altitude_m": cfg.site.altitude_m,
-    }
+    attrs = product_attrs(
+        cfg,
+        title="Balloon ascent trajectories per launch day and wind source",
+        history=f"balloon-pipeline {version} build-db --config {cfg.path.name}",
+        source=f"analyses {cfg.data.analysis}, forecasts {cfg.data.forecast}"
+        + synthetic_label(bool(synthetic)),
+        build_sha256=build_hash,
+        synthetic=synthetic,
+        ascent_model=cfg.balloon.model,
+        reference_free_lift=cfg.balloon.reference_free_lift,
+        ceiling_m=profile.ceiling_m,
+        integration_scheme=f"{SCHEME}; {SUBSTEPS} step(s) per altitude interval",
+        launch_lat=cfg.site.lat,
+        launch_lon=cfg.site.lon,
+        launch_altitude_m=cfg.site.altitude_m,
+    )
     ds = _dataset(built, lat, lon, left, sources, profile, attrs)
     write_netcdf_atomic(ds, out_path, encoding=_encoding(ds))
     rep.wrote(out_path)

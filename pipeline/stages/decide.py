@@ -44,6 +44,8 @@ from pipeline.outputs import (
     STOP,
     SUCCESS,
     UNKNOWN,
+    lead_source,
+    synthetic_label,
 )
 
 
@@ -69,11 +71,11 @@ def summary_text(
     table: pd.DataFrame, scores: pd.DataFrame, df: pd.DataFrame, synthetic: bool
 ) -> str:
     """Table 3 (last usable update), the per-update counts and the Brier scores per lead."""
-    tag = " (SYNTHETIC world)" if synthetic else ""
+    tag = synthetic_label(synthetic)
     n_days = df["day"].nunique()
     last = table[table["update"] == "last"].set_index("decision")
     lead = last["lead_h"].dropna()
-    which = f"fc-{int(lead.iloc[0]):02d}" if len(lead) else "per day"
+    which = lead_source(lead.iloc[0]) if len(lead) else "per day"
     lines = [
         f"decide: {n_days} campaign day(s){tag}",
         "",

@@ -17,7 +17,7 @@ from pipeline.days import campaign_days
 from pipeline.io.atomic import write_netcdf_atomic
 from pipeline.io.manifest import describe_inputs, update_manifest
 from pipeline.io.products import ACTUAL, TrajectoryDB, history_mask, open_trajectories, skipped_days
-from pipeline.outputs import ERROR_STATS_NAME, synthetic_label
+from pipeline.outputs import ERROR_STATS_NAME, product_attrs, synthetic_label
 from pipeline.stats.calibration import (
     CALIBRATION_FOLDS,
     CALIBRATION_LEVELS,
@@ -174,23 +174,21 @@ def error_stats_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Data
         ),
         "is_history": ("day", hist, {"long_name": "day used to fit the statistics"}),
     }
-    attrs = {
-        "Conventions": "CF-1.8",
-        "title": "Velocity-error statistics of balloon trajectory predictions"
+    attrs = product_attrs(
+        cfg,
+        title="Velocity-error statistics of balloon trajectory predictions"
         + synthetic_label(db.synthetic),
-        "history": "balloon-pipeline fit-stats",
-        "source": f"{db.path.name}; Morani et al. (2009) Eqs. 1, 12",
-        "config_sha256": cfg.sha256,
-        "synthetic": int(db.synthetic),
-        "site": cfg.site.name,
-        "R_e_latitude": "latitude of the predicted trajectory at each altitude",
-        "t_h": "time at which the predicted trajectory reaches the altitude",
-        "history_days": int(hist.sum()),
-        "calibration": f"k-fold by {CALIBRATION_FOLDS} contiguous blocks of history days",
-        "normality_pvalues": "lilliefors_p_* (Dallal-Wilkinson), anderson_p_* "
-        "(D'Agostino-Stephens)",
+        history="balloon-pipeline fit-stats",
+        source=f"{db.path.name}; Morani et al. (2009) Eqs. 1, 12",
+        synthetic=int(db.synthetic),
+        site=cfg.site.name,
+        R_e_latitude="latitude of the predicted trajectory at each altitude",
+        t_h="time at which the predicted trajectory reaches the altitude",
+        history_days=int(hist.sum()),
+        calibration=f"k-fold by {CALIBRATION_FOLDS} contiguous blocks of history days",
+        normality_pvalues="lilliefors_p_* (Dallal-Wilkinson), anderson_p_* (D'Agostino-Stephens)",
         **centre_attrs(cfg, db, np.stack([c.fraction for c in cv]), cv[0].tested),
-    }
+    )
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 

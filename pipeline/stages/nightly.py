@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.atmosphere.wind_field import to_seconds
 from pipeline.coverage import forecast_availability
 from pipeline.days import campaign_days, next_launch_day, slowest_flight_s
 from pipeline.errors import DataError
@@ -33,9 +32,12 @@ from pipeline.outputs import (
     DECISIONS_NAME,
     NO_DATA,
     RECORDINGS_DIR,
+    SYNTHETIC_WORLD,
     day_recording_path,
+    lead_source,
 )
 from pipeline.stages.runner import graph_steps, run_steps
+from pipeline.timeaxis import step_seconds, to_seconds
 
 """Names pipeline.io.atomic gives its temporary files (``.NAME.RANDOM.tmp``)."""
 
@@ -49,7 +51,7 @@ def covered_days(cfg, inits: np.ndarray, steps: np.ndarray, flight_s: float = 0.
     launch = campaign_days(cfg)
     axes = (
         to_seconds(np.asarray(inits, dtype="datetime64[ns]")),
-        np.asarray(steps, dtype="timedelta64[ns]").astype(np.int64) / 1e9,
+        step_seconds(steps),
     )
     leads = list(cfg.schedule.forecast_leads_h)
     reason, _ = forecast_availability(to_seconds(launch), flight_s, axes, leads)
@@ -80,7 +82,7 @@ def summary_text(cfg, day: dt.date) -> str:
     whether the update was usable in time, the outcome, and the reasons of no-data rows."""
     df = read_decisions(cfg.out_dir / DECISIONS_NAME)
     rows = df[df["date"] == day]
-    head = "SYNTHETIC WORLD - " if outputs_synthetic(cfg) else ""
+    head = f"{SYNTHETIC_WORLD} - " if outputs_synthetic(cfg) else ""
     lines = [
         f"{head}nightly {day} ({cfg.site.name}): p0 = {cfg.decision.p0:g}",
         f"  {'update':<7}{'decision':<9}{'f_opt':>8}{'P_opt':>7}{'thresh':>8}"
@@ -91,13 +93,13 @@ def summary_text(cfg, day: dt.date) -> str:
         usable = "" if str(r.usable).lower() == "true" else " (late)"
         optimum = np.nan if r.decision == NO_DATA else 1.0  # no-data: a fallback, no optimum
         lines.append(
-            f"  fc-{int(r.lead_h):02d}  {r.decision:<9}{_number(r.f_opt * optimum, 8, 4)}"
+            f"  {lead_source(r.lead_h)}  {r.decision:<9}{_number(r.f_opt * optimum, 8, 4)}"
             f"{_number(r.p_opt, 7, 3)}{r.threshold:>8.3f}"
             f"{_number(r.m_gas_opt_kg * optimum, 14, 1)}{_number(r.dm_upper_kg, 10, 1)}"
             f"{_number(r.dm_lower_kg, 10, 1)}  {r.issued_at + usable:<28}{r.actual_success}"
         )
         if isinstance(r.reason, str) and r.reason:
-            notes.append(f"  fc-{int(r.lead_h):02d} no-data: {r.reason}")
+            notes.append(f"  {lead_source(r.lead_h)} no-data: {r.reason}")
     lines.append(
         "  margins: none where P_opt < p0; dM_low keeps the ballast (the balloon of P_hat); "
         f"late: issued after the decision was due ({cfg.schedule.decision_lead_h:g} h "

@@ -44,6 +44,7 @@ from pipeline.outputs import (
     STOP,
     THRESHOLDS_NAME,
     UNKNOWN,
+    synthetic_label,
 )
 
 
@@ -170,7 +171,7 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
     rep.result(
         f"optimize: {campaign.days.size} campaign day(s) x {leads.size} leads x "
         f"{plan.free_lift.size} free lifts"
-        + (" (SYNTHETIC world)" if synthetic else "")
+        + synthetic_label(synthetic)
         + "; "
         + ", ".join(f"{k} {v}" for k, v in counts.items())
     )

@@ -8,9 +8,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.coverage import input_paths
 from pipeline.errors import InputError
 from pipeline.graph import DATA, RULES, Rule, downstream
+from pipeline.io.inputs import input_paths
 from pipeline.stages.registry import DAY, STAGES, load_stage
 
 

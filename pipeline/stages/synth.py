@@ -31,6 +31,7 @@ from pipeline.days import all_days
 from pipeline.errors import InputError
 from pipeline.io.atomic import write_json_atomic
 from pipeline.io.writers import write_era5_analysis, write_forecast
+from pipeline.outputs import SYNTHETIC_WORLD
 
 MARKER_NAME = ".synthetic_world.json"
 GENERATOR_VERSION = 1
@@ -145,7 +146,7 @@ def run(cfg, rep, **options) -> list[Path]:
     written, stats_a, stats_f = [], [], []
     spec = world.spec
     rep.info(
-        f"synth: SYNTHETIC world, {len(spec.analysis_times)} analysis times, "
+        f"synth: {SYNTHETIC_WORLD}, {len(spec.analysis_times)} analysis times, "
         f"{len(spec.forecast_inits)} forecast runs x {len(spec.forecast_steps_h)} steps, "
         f"{spec.lat.size} x {spec.lon.size} points, {spec.level_pa.size} levels"
     )

@@ -20,10 +20,11 @@ from pipeline.io import products
 from pipeline.io.atomic import write_csv_atomic, write_netcdf_atomic
 from pipeline.io.manifest import describe_inputs, update_manifest
 from pipeline.io.soundings import open_sounding
-from pipeline.outputs import ERROR_STATS_NAME, RECORDINGS_DIR, lead_source
+from pipeline.outputs import ERROR_STATS_NAME, RECORDINGS_DIR, lead_source, product_attrs
 from pipeline.report import Reporter
 from pipeline.stats.dispersion import PAPER_LEVEL
 from pipeline.verification.season import (
+    SEASON_TITLE,
     format_table,
     season_dataset,
     season_sources,
@@ -79,7 +80,18 @@ def write_season(cfg, rep, results, chosen, stats, altitudes_m, gridded) -> list
     summary = summarise_season(tables, names)
     out = cfg.out_dir / "verify"
     csv = write_csv_atomic(summary, out / "summary.csv", float_format="%.6f")
-    ds = season_dataset(summary, {"soundings": len(results), "config_sha256": cfg.sha256})
+    ds = season_dataset(
+        summary,
+        product_attrs(
+            cfg,
+            title=SEASON_TITLE,
+            history="balloon-pipeline verify-sounding",
+            source=f"{len(results)} radiosonde ascents; analyses {cfg.data.analysis}, "
+            f"forecasts {cfg.data.forecast}",
+            synthetic=int(products.is_synthetic(cfg)),
+            soundings=len(results),
+        ),
+    )
     nc = write_netcdf_atomic(ds, out / "summary.nc")
     rrd = record_season(ds, cfg.out_dir / RECORDINGS_DIR / "verify-season.rrd")
     for path in (csv, nc, rrd):

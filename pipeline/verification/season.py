@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from pipeline.outputs import lead_source
 from pipeline.stats.calibration import CALIBRATION_LEVELS
 
 SEASON_LEVELS = CALIBRATION_LEVELS
@@ -34,7 +35,7 @@ def inside_column(level: float) -> str:
 
 def season_sources(leads_h) -> list[tuple[str, str, int | None]]:
     """(source name, --wind, --lead) of every source of the season summary."""
-    forecasts = [(f"fc-{lead:02d}", "forecast", int(lead)) for lead in leads_h]
+    forecasts = [(lead_source(lead), "forecast", int(lead)) for lead in leads_h]
     return [("analysis", "analysis", None), *forecasts, ("sounding", "sounding", None)]
 
 
@@ -77,9 +78,12 @@ def summarise_season(tables: pd.DataFrame, sources: list[str]) -> pd.DataFrame:
     ).reset_index(drop=True)
 
 
+SEASON_TITLE = "verify-sounding season summary: errors against real ascents (Morani Eq. 1, 12)"
+
+
 def season_dataset(summary: pd.DataFrame, attrs: dict) -> xr.Dataset:
     """summary.nc: every column on (source, altitude), the coverage on (source, altitude,
-    level)."""
+    level); ``attrs`` its global attributes."""
     ds = summary.rename(columns={"altitude_m": "altitude"}).set_index(["source", "altitude"])
     ds = xr.Dataset.from_dataframe(ds)
     inside = xr.concat(
@@ -106,10 +110,7 @@ def season_dataset(summary: pd.DataFrame, attrs: dict) -> xr.Dataset:
     ds["level"].attrs = {"long_name": "probability held by the Eq. (12) ellipse"}
     for name in ("n", "n_cut", "n_ellipse"):
         ds[name] = ds[name].fillna(0).astype("int32")
-    ds.attrs = {
-        "title": "verify-sounding season summary: errors against real ascents (Morani Eq. 1, 12)",
-        **attrs,
-    }
+    ds.attrs = attrs
     return ds
 
 

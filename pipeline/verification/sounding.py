@@ -15,7 +15,13 @@ import pandas as pd
 
 from pipeline.atmosphere.sounding_field import ProfileField
 from pipeline.atmosphere.wind_field import AnalysisField, ForecastField
-from pipeline.coverage import brackets, forecast_inits_s
+from pipeline.coverage import (
+    analyses_cover,
+    analysis_step_s,
+    forecast_inits_s,
+    run_axes,
+    run_covers,
+)
 from pipeline.errors import DataError
 from pipeline.io.readers import open_analysis, open_forecast
 from pipeline.io.soundings import Sounding, Track, great_circle_m, path_length_m
@@ -23,6 +29,7 @@ from pipeline.outputs import lead_source
 from pipeline.stats.dispersion import PAPER_LEVEL, dispersion_ellipse, inside_ellipse
 from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.velocity import velocity_errors
+from pipeline.timeaxis import iso, to_datetime64, to_seconds
 from pipeline.trajectory import integrate_ascents
 from pipeline.verification.season import SEASON_LEVELS, inside_column, season_sources
 
@@ -35,7 +42,7 @@ def predict_track(field, track: Track, run=None) -> tuple[np.ndarray, np.ndarray
     the track's first position, with :func:`pipeline.trajectory.integrate_ascents` stepping
     from sample to sample (1 Hz for ARM). NaN from the first sample the field does not cover.
     """
-    t_s = _seconds(track.time)
+    t_s = to_seconds(track.time)
     traj = integrate_ascents(
         field,
         t_s[:1],
@@ -52,11 +59,6 @@ def predict_track(field, track: Track, run=None) -> tuple[np.ndarray, np.ndarray
 
 
 # ----------------------------------------------------------------------------- wind sources
-
-
-def _seconds(t) -> np.ndarray:
-    """datetime64 -> seconds since 1970-01-01 UTC (float)."""
-    return (np.asarray(t, dtype="datetime64[ns]") - np.datetime64(0, "ns")) / np.timedelta64(1, "s")
 
 
 @dataclass
@@ -92,10 +94,6 @@ def nominal_time(launch: np.datetime64) -> np.datetime64:
     return base + hour if launch - base >= np.timedelta64(30, "m") else base
 
 
-def _iso(t) -> str:
-    return np.datetime_as_string(np.datetime64(t, "m"))
-
-
 def wind_source(
     sounding: Sounding,
     wind: str,
@@ -113,7 +111,7 @@ def wind_source(
         return WindSource(field, None, "analysis at flight time", None)
     field = ForecastField.from_dataset(gridded.dataset(), [init], valid_start=t[0], valid_end=t[-1])
     effective = int((nominal_time(t[0]) - init) / np.timedelta64(1, "h"))
-    label = f"forecast init {_iso(init)[:13]} (lead {effective} h)"
+    label = f"forecast init {iso(init, 'm')[:13]} (lead {effective} h)"
     return WindSource(field, np.zeros(1, dtype=int), label, lead_source(lead_h))
 
 
@@ -131,32 +129,32 @@ def forecast_run(
     """
     ds = gridded.dataset()
     t = sounding.track.time
-    t0_s, t1_s = _seconds(t[[0, -1]])
-    flight = f"{sounding.path}: flight {_iso(t[0])} .. {_iso(t[-1])}"
+    t0_s, t1_s = to_seconds(t[[0, -1]])
+    flight = f"{sounding.path}: flight {iso(t[0], 'm')} .. {iso(t[-1], 'm')}"
     if wind == "analysis":
-        times_s = _seconds(ds["time"].values)
-        native_s = float(np.median(np.diff(times_s))) if times_s.size > 1 else np.inf
-        if not brackets(times_s, np.array([t0_s]), np.array([t1_s]), 1.5 * native_s)[0]:
+        times_s = to_seconds(ds["time"].values)
+        native_s = analysis_step_s(times_s)
+        if not analyses_cover(times_s, np.array([t0_s]), np.array([t1_s]))[0]:
             raise DataError(
                 f"{flight}: the analyses {gridded.cfg.data.analysis} do not cover it without a "
-                f"gap (they cover {_iso(ds['time'].values[0])} .. {_iso(ds['time'].values[-1])}"
+                f"gap (they cover {iso(ds['time'].values[0], 'm')} .. "
+                f"{iso(ds['time'].values[-1], 'm')}"
                 f" every {native_s / 3600:g} h)"
             )
         return None
     nominal = nominal_time(t[0])
-    inits_s = _seconds(ds["init"].values)
-    wanted_s = _seconds(nominal) - lead_h * 3600.0
+    inits_s, steps_s = run_axes(ds)
+    wanted_s = to_seconds(nominal) - lead_h * 3600.0
     init_s = float(forecast_inits_s(inits_s, np.array([wanted_s]))[0])
-    init = np.datetime64(int(round(init_s)), "s").astype("datetime64[ns]")
-    run = f"forecast init {_iso(init)} (fc-{lead_h:02d} of {_iso(nominal)})"
+    init = to_datetime64([init_s])[0]
+    run = f"forecast init {iso(init, 'm')} ({lead_source(lead_h)} of {iso(nominal, 'm')})"
     if not np.isin(init_s, inits_s):
         raise DataError(
             f"{flight}: {run} not in the data {gridded.cfg.data.forecast} (inits "
-            f"{_iso(ds['init'].values.min())} .. {_iso(ds['init'].values.max())})"
+            f"{iso(ds['init'].values.min(), 'm')} .. {iso(ds['init'].values.max(), 'm')})"
         )
-    steps_s = np.sort(ds["step"].values.astype("timedelta64[ns]").astype(np.int64) / 1e9)
     lo_s, hi_s = t0_s - init_s, t1_s - init_s
-    if not brackets(steps_s, np.array([lo_s]), np.array([hi_s]))[0]:
+    if not run_covers(steps_s, init_s, np.array([t0_s]), np.array([t1_s]))[0]:
         have = ", ".join(f"{h:g}" for h in steps_s / 3600)
         raise DataError(
             f"{flight}: {run} needs steps at or before {lo_s / 3600:g} h and at or after "
@@ -227,7 +225,7 @@ def verify(
     the ellipses of :func:`ellipse_test`."""
     tr = sounding.track
     lat_p, lon_p = predict_track(source.field, tr, run=source.run)
-    t_s = _seconds(tr.time) - _seconds(tr.time[:1])
+    t_s = to_seconds(tr.time) - to_seconds(tr.time[:1])
     error_full = great_circle_m(lat_p, lon_p, tr.lat, tr.lon)
     path_full = path_length_m(tr.lat, tr.lon)
     z = grid_altitudes(tr, altitudes_m)
@@ -252,7 +250,7 @@ def grid_altitudes(track: Track, altitudes_m: np.ndarray) -> np.ndarray:
 def comparison_table(track: Track, z, lat_pred, lon_pred) -> pd.DataFrame:
     """Observed against predicted at grid altitudes ``z``: positions, the position error, the
     path flown and the Eq. (1) velocity errors (actual minus predicted)."""
-    t_s = _seconds(track.time) - _seconds(track.time[:1])
+    t_s = to_seconds(track.time) - to_seconds(track.time[:1])
 
     def at_z(y):
         return np.interp(z, track.altitude_m, y)
@@ -294,7 +292,7 @@ def season_predictions(field, soundings: list[Sounding], runs, altitudes_m: np.n
             np.interp(
                 altitudes_m,
                 tr.altitude_m,
-                _seconds(tr.time) - _seconds(tr.time[:1]),
+                to_seconds(tr.time) - to_seconds(tr.time[:1]),
                 left=0.0,
                 right=np.nan,
             )
@@ -303,7 +301,7 @@ def season_predictions(field, soundings: list[Sounding], runs, altitudes_m: np.n
     )
     traj = integrate_ascents(
         field,
-        np.array([_seconds(tr.time[:1])[0] for tr in tracks]),
+        np.array([to_seconds(tr.time[:1])[0] for tr in tracks]),
         np.array([tr.lat[0] for tr in tracks]),
         np.array([tr.lon[0] for tr in tracks]),
         altitudes_m,
