@@ -30,6 +30,19 @@ class Site:
     lon: float
     altitude_m: float = 0.0
 
+    def validate(self, where: str) -> None:
+        """ConfigError naming the first ``site.*`` value out of range."""
+        require(
+            -90 <= self.lat <= 90, where, "site.lat", "a latitude in [-90, 90] degrees", self.lat
+        )
+        require(
+            -180 <= self.lon <= 360,
+            where,
+            "site.lon",
+            "a longitude in [-180, 360] degrees",
+            self.lon,
+        )
+
 
 @dataclass(frozen=True)
 class Schedule:
@@ -46,6 +59,60 @@ class Schedule:
     """History days are kept only in these months (the campaign season)."""
     decision_lead_h: float = 3.0
     """The launch decision is due this long before launch (time for inflation). [h]"""
+
+    def validate(self, where: str) -> None:
+        """ConfigError naming the first ``schedule.*`` value out of range or out of order."""
+        w = where
+        require(
+            0 <= self.launch_hour_utc <= 23,
+            w,
+            "schedule.launch_hour_utc",
+            "0..23",
+            self.launch_hour_utc,
+        )
+        require(
+            self.sounding_lead_h > 0,
+            w,
+            "schedule.sounding_lead_h",
+            "> 0 hours",
+            self.sounding_lead_h,
+        )
+        leads = self.forecast_leads_h
+        require(len(leads) > 0, w, "schedule.forecast_leads_h", "at least one lead", [])
+        for i, lead in enumerate(leads):
+            require(
+                lead > 0, w, f"schedule.forecast_leads_h[{i}]", "a positive lead in hours", lead
+            )
+        require(
+            len(set(leads)) == len(leads),
+            w,
+            "schedule.forecast_leads_h",
+            "distinct leads",
+            list(leads),
+        )
+        for i, m in enumerate(self.season_months):
+            require(1 <= m <= 12, w, f"schedule.season_months[{i}]", "a month 1..12", m)
+        require(
+            self.history_end >= self.history_start,
+            w,
+            "schedule.history_end",
+            f"on or after history_start ({self.history_start})",
+            str(self.history_end),
+        )
+        require(
+            self.campaign_end >= self.campaign_start,
+            w,
+            "schedule.campaign_end",
+            f"on or after campaign_start ({self.campaign_start})",
+            str(self.campaign_end),
+        )
+        require(
+            self.decision_lead_h >= 0,
+            w,
+            "schedule.decision_lead_h",
+            ">= 0 hours",
+            self.decision_lead_h,
+        )
 
 
 @dataclass(frozen=True)
@@ -117,6 +184,101 @@ class Synthetic:
     forecast_error_decorrelation_h: float = 18.0
     """Time constant of the forecast-error fields along valid time. [h]"""
 
+    def validate(self, where: str, schedule: Schedule, site: Site, enabled: bool) -> None:
+        """ConfigError naming the first ``synthetic.*`` value out of range (one error std per
+        lead of ``schedule``); when the world is ``enabled``, also a ``site`` it cannot have."""
+        w = where
+        require(
+            self.analysis_step_h in (1, 2, 3, 6),
+            w,
+            "synthetic.analysis_step_h",
+            "1, 2, 3 or 6",
+            self.analysis_step_h,
+        )
+        require(self.half_width_deg > 0, w, "synthetic.half_width_deg", "> 0", self.half_width_deg)
+        require(self.grid_step_deg > 0, w, "synthetic.grid_step_deg", "> 0", self.grid_step_deg)
+        require(
+            len(self.forecast_error_jet_m_s) in (0, len(schedule.forecast_leads_h)),
+            w,
+            "synthetic.forecast_error_jet_m_s",
+            "one value per forecast lead (or none)",
+            list(self.forecast_error_jet_m_s),
+        )
+        for i, e in enumerate(self.forecast_error_jet_m_s):
+            require(e > 0, w, f"synthetic.forecast_error_jet_m_s[{i}]", "> 0 m/s", e)
+        lv = self.levels_hpa
+        require(
+            len(lv) >= 2 and all(a > b for a, b in zip(lv, lv[1:], strict=False)) and lv[-1] > 0,
+            w,
+            "synthetic.levels_hpa",
+            "positive pressures strictly decreasing (bottom to top)",
+            list(lv),
+        )
+        require(
+            1000.0 in lv and 250.0 in lv,
+            w,
+            "synthetic.levels_hpa",
+            "a list including 1000 and 250 hPa",
+            list(lv),
+        )
+        require(
+            self.forecast_step_h in (1, 2, 3, 6),
+            w,
+            "synthetic.forecast_step_h",
+            "1, 2, 3 or 6",
+            self.forecast_step_h,
+        )
+        require(
+            self.ascent_window_h >= 1,
+            w,
+            "synthetic.ascent_window_h",
+            ">= 1 hour",
+            self.ascent_window_h,
+        )
+        require(
+            1 <= self.jet_peak_day_of_year <= 366,
+            w,
+            "synthetic.jet_peak_day_of_year",
+            "1..366",
+            self.jet_peak_day_of_year,
+        )
+        for name in (
+            "synoptic_wind_std_m_s",
+            "mesoscale_wind_std_m_s",
+            "temperature_anomaly_std_k",
+            "jet_seasonal_amplitude_m_s",
+        ):
+            require(getattr(self, name) >= 0, w, f"synthetic.{name}", ">= 0", getattr(self, name))
+        for name in (
+            "synoptic_decorrelation_h",
+            "mesoscale_decorrelation_h",
+            "forecast_error_decorrelation_h",
+        ):
+            value = getattr(self, name)
+            require(value > 0, w, f"synthetic.{name}", "> 0 hours", value)
+        require(
+            0 <= self.forecast_error_shared_fraction <= 1,
+            w,
+            "synthetic.forecast_error_shared_fraction",
+            "in [0, 1]",
+            self.forecast_error_shared_fraction,
+        )
+        require(
+            all(0 <= h <= 23 for h in self.forecast_inits_utc) and len(self.forecast_inits_utc) > 0,
+            w,
+            "synthetic.forecast_inits_utc",
+            "hours 0..23",
+            list(self.forecast_inits_utc),
+        )
+        if enabled:
+            require(
+                15 <= abs(site.lat) <= 75,
+                w,
+                "site.lat",
+                "|lat| in [15, 75] for the synthetic world (its winds are geostrophic)",
+                site.lat,
+            )
+
 
 @dataclass(frozen=True)
 class Balloon:
@@ -136,6 +298,56 @@ class Balloon:
     free_lift_steps: int = 201
     """Points of the free-lift grid of `optimize` (the reference free lift is added)."""
 
+    def validate(self, where: str, site_altitude_m: float) -> None:
+        """ConfigError naming the first ``balloon.*`` value out of range, or ``balloon: ...``
+        when the balloon cannot rise from ``site_altitude_m`` [m]: no net lift at free_lift_min
+        or at the reference free lift (Eqs. 9, 11), or (thermal model) no lift-off."""
+        from pipeline.balloon.ascent import check_lift_off, scale_factor
+
+        w = where
+        for name in ("payload_mass_kg", "drag_coefficient", "volume_max_m3"):
+            require(getattr(self, name) > 0, w, f"balloon.{name}", "> 0", getattr(self, name))
+        require(
+            self.ballast_mass_kg >= 0, w, "balloon.ballast_mass_kg", ">= 0", self.ballast_mass_kg
+        )
+        require(
+            self.free_lift_min > 0,
+            w,
+            "balloon.free_lift_min",
+            "> 0 (a balloon must rise)",
+            self.free_lift_min,
+        )
+        require(
+            self.free_lift_min < self.free_lift_max,
+            w,
+            "balloon.free_lift_min",
+            f"< free_lift_max ({self.free_lift_max})",
+            self.free_lift_min,
+        )
+        require(
+            self.free_lift_min <= self.reference_free_lift <= self.free_lift_max,
+            w,
+            "balloon.reference_free_lift",
+            f"within [free_lift_min, free_lift_max] = [{self.free_lift_min}, {self.free_lift_max}]",
+            self.reference_free_lift,
+        )
+        require(
+            0 < self.gas_temperature_ratio,
+            w,
+            "balloon.gas_temperature_ratio",
+            "> 0",
+            self.gas_temperature_ratio,
+        )
+        require(
+            self.free_lift_steps >= 3, w, "balloon.free_lift_steps", ">= 3", self.free_lift_steps
+        )
+        try:
+            scale_factor(self.free_lift_min, self.reference_free_lift, self)
+            if self.model == "thermal":
+                check_lift_off(self, site_altitude_m)
+        except ValueError as err:
+            raise ConfigError(f"{where}: balloon: {err}") from None
+
 
 @dataclass(frozen=True)
 class Zone:
@@ -146,6 +358,35 @@ class Zone:
     lon_min: float
     lon_max: float
 
+    def validate(self, where: str, key: str) -> None:
+        """ConfigError naming the first value of zone ``key`` (``target.zones[i]``) out of range."""
+        for name in ("lat_min", "lat_max"):
+            value = getattr(self, name)
+            require(-90 <= value <= 90, where, f"{key}.{name}", "a latitude in [-90, 90]", value)
+        require(
+            self.lat_min < self.lat_max,
+            where,
+            f"{key}.lat_min",
+            f"< lat_max ({self.lat_max})",
+            self.lat_min,
+        )
+        require(
+            self.lon_min < self.lon_max,
+            where,
+            f"{key}.lon_min",
+            f"< lon_max ({self.lon_max})",
+            self.lon_min,
+        )
+
+    def overlaps(self, other: Zone) -> bool:
+        """Whether the two rectangles share an area (touching edges do not)."""
+        return (
+            self.lat_min < other.lat_max
+            and other.lat_min < self.lat_max
+            and self.lon_min < other.lon_max
+            and other.lon_min < self.lon_max
+        )
+
 
 @dataclass(frozen=True)
 class Target:
@@ -154,6 +395,31 @@ class Target:
     altitude_min_m: float
     altitude_max_m: float
     zones: tuple[Zone, ...]
+
+    def validate(self, where: str) -> None:
+        """ConfigError naming the first ``target.*`` value out of range, or two zones that
+        overlap (P_good sums over rectangles, Eq. 15)."""
+        w = where
+        require(self.altitude_min_m >= 0, w, "target.altitude_min_m", ">= 0", self.altitude_min_m)
+        require(
+            self.altitude_min_m <= self.altitude_max_m,
+            w,
+            "target.altitude_min_m",
+            f"<= altitude_max_m ({self.altitude_max_m})",
+            self.altitude_min_m,
+        )
+        require(len(self.zones) > 0, w, "target.zones", "at least one rectangle", [])
+        for i, z in enumerate(self.zones):
+            key = f"target.zones[{i}]"
+            z.validate(w, key)
+            for j in range(i):
+                require(
+                    not self.zones[j].overlaps(z),
+                    w,
+                    key,
+                    f"a rectangle not overlapping target.zones[{j}] (P_good sums over rectangles)",
+                    dataclasses.astuple(z),
+                )
 
 
 @dataclass(frozen=True)
@@ -172,6 +438,21 @@ class Stats:
     (DESIGN 4.2). The default is the one whose out-of-sample ellipse coverage is closer to
     nominal on the default world (fit-stats writes both into error_stats.nc, ``centre_*``)."""
 
+    def validate(self, where: str, target: Target) -> None:
+        """ConfigError naming the first ``stats.*`` value out of range (the grid must reach
+        ``target``'s top)."""
+        w = where
+        require(self.altitude_step_m > 0, w, "stats.altitude_step_m", "> 0", self.altitude_step_m)
+        require(
+            self.altitude_top_m >= target.altitude_max_m,
+            w,
+            "stats.altitude_top_m",
+            f">= target.altitude_max_m ({target.altitude_max_m})",
+            self.altitude_top_m,
+        )
+        require(0 < self.delta < 1, w, "stats.delta", "in (0, 1)", self.delta)
+        require(self.min_count >= 1, w, "stats.min_count", ">= 1", self.min_count)
+
 
 @dataclass(frozen=True)
 class Decision:
@@ -180,6 +461,17 @@ class Decision:
     p0: float = 0.5
     stop_probability: float = 1e-6
     """P_opt below this counts as zero ("stop")."""
+
+    def validate(self, where: str) -> None:
+        """ConfigError naming the first ``decision.*`` value out of range."""
+        require(0 <= self.p0 <= 1, where, "decision.p0", "a probability in [0, 1]", self.p0)
+        require(
+            0 <= self.stop_probability < 1,
+            where,
+            "decision.stop_probability",
+            "in [0, 1)",
+            self.stop_probability,
+        )
 
 
 @dataclass(frozen=True)
@@ -208,6 +500,32 @@ class Fetch:
     sounding_tolerance_h: float = 3.0
     """A sounding counts for a launch day if released within this of the launch hour. [h]"""
 
+    def validate(self, where: str) -> None:
+        """ConfigError naming the first ``fetch.*`` value out of range."""
+        w = where
+        require(self.half_width_deg > 0, w, "fetch.half_width_deg", "> 0", self.half_width_deg)
+        require(
+            self.gfs_resolution_deg in (0.25, 0.5, 1.0),
+            w,
+            "fetch.gfs_resolution_deg",
+            "0.25, 0.5 or 1.0",
+            self.gfs_resolution_deg,
+        )
+        require(
+            self.dissemination_delay_h >= 0,
+            w,
+            "fetch.dissemination_delay_h",
+            ">= 0 hours",
+            self.dissemination_delay_h,
+        )
+        require(
+            self.sounding_tolerance_h > 0,
+            w,
+            "fetch.sounding_tolerance_h",
+            "> 0 hours",
+            self.sounding_tolerance_h,
+        )
+
 
 @dataclass(frozen=True)
 class Output:
@@ -218,6 +536,16 @@ class Output:
 class Compute:
     scheduler: str = "in-process"
     """"in-process" or "tcp://HOST:PORT" of a dask.distributed scheduler."""
+
+    def validate(self, where: str) -> None:
+        """ConfigError unless the scheduler is "in-process" or a tcp:// address."""
+        require(
+            self.scheduler == "in-process" or self.scheduler.startswith("tcp://"),
+            where,
+            "compute.scheduler",
+            '"in-process" or "tcp://HOST:PORT"',
+            self.scheduler,
+        )
 
 
 @dataclass(frozen=True)
@@ -265,6 +593,21 @@ class Config:
         if scheduler is None:
             return self
         return dataclasses.replace(self, compute=Compute(scheduler=scheduler))
+
+    def validate(self) -> Config:
+        """Check what types cannot (ranges, orderings, a balloon that rises), section by
+        section, each with the sections it depends on; return ``self`` unchanged."""
+        w = str(self.path)
+        self.site.validate(w)
+        self.schedule.validate(w)
+        self.balloon.validate(w, self.site.altitude_m)
+        self.target.validate(w)
+        self.stats.validate(w, self.target)
+        self.decision.validate(w)
+        self.fetch.validate(w)
+        self.compute.validate(w)
+        self.synthetic.validate(w, self.schedule, self.site, enabled=self.data.synthetic)
+        return self
 
 
 _INTERNAL = {"path", "sha256"}
@@ -404,254 +747,6 @@ def require(ok: bool, where: str, key: str, expected: str, got: Any) -> None:
         raise ConfigError(f"{where}: {key}: expected {expected}, got {got!r}")
 
 
-def _zones_overlap(a: Zone, b: Zone) -> bool:
-    return (
-        a.lat_min < b.lat_max
-        and b.lat_min < a.lat_max
-        and a.lon_min < b.lon_max
-        and (b.lon_min < a.lon_max)
-    )
-
-
-def validate(cfg: Config) -> Config:
-    """Check values that types cannot (ranges, orderings); return ``cfg`` unchanged."""
-    w = str(cfg.path)
-    s = cfg.site
-    require(-90 <= s.lat <= 90, w, "site.lat", "a latitude in [-90, 90] degrees", s.lat)
-    require(-180 <= s.lon <= 360, w, "site.lon", "a longitude in [-180, 360] degrees", s.lon)
-    sc = cfg.schedule
-    require(
-        0 <= sc.launch_hour_utc <= 23, w, "schedule.launch_hour_utc", "0..23", sc.launch_hour_utc
-    )
-    require(sc.sounding_lead_h > 0, w, "schedule.sounding_lead_h", "> 0 hours", sc.sounding_lead_h)
-    require(len(sc.forecast_leads_h) > 0, w, "schedule.forecast_leads_h", "at least one lead", [])
-    for i, lead in enumerate(sc.forecast_leads_h):
-        require(lead > 0, w, f"schedule.forecast_leads_h[{i}]", "a positive lead in hours", lead)
-    require(
-        len(set(sc.forecast_leads_h)) == len(sc.forecast_leads_h),
-        w,
-        "schedule.forecast_leads_h",
-        "distinct leads",
-        list(sc.forecast_leads_h),
-    )
-    for i, m in enumerate(sc.season_months):
-        require(1 <= m <= 12, w, f"schedule.season_months[{i}]", "a month 1..12", m)
-    require(
-        sc.history_end >= sc.history_start,
-        w,
-        "schedule.history_end",
-        f"on or after history_start ({sc.history_start})",
-        str(sc.history_end),
-    )
-    require(
-        sc.campaign_end >= sc.campaign_start,
-        w,
-        "schedule.campaign_end",
-        f"on or after campaign_start ({sc.campaign_start})",
-        str(sc.campaign_end),
-    )
-    b = cfg.balloon
-    for name in ("payload_mass_kg", "drag_coefficient", "volume_max_m3"):
-        require(getattr(b, name) > 0, w, f"balloon.{name}", "> 0", getattr(b, name))
-    require(b.ballast_mass_kg >= 0, w, "balloon.ballast_mass_kg", ">= 0", b.ballast_mass_kg)
-    require(
-        b.free_lift_min > 0,
-        w,
-        "balloon.free_lift_min",
-        "> 0 (a balloon must rise)",
-        b.free_lift_min,
-    )
-    require(
-        b.free_lift_min < b.free_lift_max,
-        w,
-        "balloon.free_lift_min",
-        f"< free_lift_max ({b.free_lift_max})",
-        b.free_lift_min,
-    )
-    require(
-        b.free_lift_min <= b.reference_free_lift <= b.free_lift_max,
-        w,
-        "balloon.reference_free_lift",
-        f"within [free_lift_min, free_lift_max] = [{b.free_lift_min}, {b.free_lift_max}]",
-        b.reference_free_lift,
-    )
-    require(
-        0 < b.gas_temperature_ratio,
-        w,
-        "balloon.gas_temperature_ratio",
-        "> 0",
-        b.gas_temperature_ratio,
-    )
-    require(b.free_lift_steps >= 3, w, "balloon.free_lift_steps", ">= 3", b.free_lift_steps)
-    t = cfg.target
-    require(t.altitude_min_m >= 0, w, "target.altitude_min_m", ">= 0", t.altitude_min_m)
-    require(
-        t.altitude_min_m <= t.altitude_max_m,
-        w,
-        "target.altitude_min_m",
-        f"<= altitude_max_m ({t.altitude_max_m})",
-        t.altitude_min_m,
-    )
-    require(len(t.zones) > 0, w, "target.zones", "at least one rectangle", [])
-    for i, z in enumerate(t.zones):
-        key = f"target.zones[{i}]"
-        for name in ("lat_min", "lat_max"):
-            require(
-                -90 <= getattr(z, name) <= 90,
-                w,
-                f"{key}.{name}",
-                "a latitude in [-90, 90]",
-                getattr(z, name),
-            )
-        require(z.lat_min < z.lat_max, w, f"{key}.lat_min", f"< lat_max ({z.lat_max})", z.lat_min)
-        require(z.lon_min < z.lon_max, w, f"{key}.lon_min", f"< lon_max ({z.lon_max})", z.lon_min)
-        for j in range(i):
-            require(
-                not _zones_overlap(t.zones[j], z),
-                w,
-                key,
-                f"a rectangle not overlapping target.zones[{j}] (P_good sums over rectangles)",
-                dataclasses.astuple(z),
-            )
-    st = cfg.stats
-    require(st.altitude_step_m > 0, w, "stats.altitude_step_m", "> 0", st.altitude_step_m)
-    require(
-        st.altitude_top_m >= t.altitude_max_m,
-        w,
-        "stats.altitude_top_m",
-        f">= target.altitude_max_m ({t.altitude_max_m})",
-        st.altitude_top_m,
-    )
-    require(0 < st.delta < 1, w, "stats.delta", "in (0, 1)", st.delta)
-    require(st.min_count >= 1, w, "stats.min_count", ">= 1", st.min_count)
-    d = cfg.decision
-    require(0 <= d.p0 <= 1, w, "decision.p0", "a probability in [0, 1]", d.p0)
-    require(
-        0 <= d.stop_probability < 1, w, "decision.stop_probability", "in [0, 1)", d.stop_probability
-    )
-    require(
-        sc.decision_lead_h >= 0, w, "schedule.decision_lead_h", ">= 0 hours", sc.decision_lead_h
-    )
-    fe = cfg.fetch
-    require(fe.half_width_deg > 0, w, "fetch.half_width_deg", "> 0", fe.half_width_deg)
-    require(
-        fe.gfs_resolution_deg in (0.25, 0.5, 1.0),
-        w,
-        "fetch.gfs_resolution_deg",
-        "0.25, 0.5 or 1.0",
-        fe.gfs_resolution_deg,
-    )
-    require(
-        fe.dissemination_delay_h >= 0,
-        w,
-        "fetch.dissemination_delay_h",
-        ">= 0 hours",
-        fe.dissemination_delay_h,
-    )
-    require(
-        fe.sounding_tolerance_h > 0,
-        w,
-        "fetch.sounding_tolerance_h",
-        "> 0 hours",
-        fe.sounding_tolerance_h,
-    )
-    c = cfg.compute
-    require(
-        c.scheduler == "in-process" or c.scheduler.startswith("tcp://"),
-        w,
-        "compute.scheduler",
-        '"in-process" or "tcp://HOST:PORT"',
-        c.scheduler,
-    )
-    sy = cfg.synthetic
-    require(
-        sy.analysis_step_h in (1, 2, 3, 6),
-        w,
-        "synthetic.analysis_step_h",
-        "1, 2, 3 or 6",
-        sy.analysis_step_h,
-    )
-    require(sy.half_width_deg > 0, w, "synthetic.half_width_deg", "> 0", sy.half_width_deg)
-    require(sy.grid_step_deg > 0, w, "synthetic.grid_step_deg", "> 0", sy.grid_step_deg)
-    require(
-        len(sy.forecast_error_jet_m_s) in (0, len(sc.forecast_leads_h)),
-        w,
-        "synthetic.forecast_error_jet_m_s",
-        "one value per forecast lead (or none)",
-        list(sy.forecast_error_jet_m_s),
-    )
-    for i, e in enumerate(sy.forecast_error_jet_m_s):
-        require(e > 0, w, f"synthetic.forecast_error_jet_m_s[{i}]", "> 0 m/s", e)
-    lv = sy.levels_hpa
-    require(
-        len(lv) >= 2 and all(a > b for a, b in zip(lv, lv[1:], strict=False)) and lv[-1] > 0,
-        w,
-        "synthetic.levels_hpa",
-        "positive pressures strictly decreasing (bottom to top)",
-        list(lv),
-    )
-    require(
-        1000.0 in lv and 250.0 in lv,
-        w,
-        "synthetic.levels_hpa",
-        "a list including 1000 and 250 hPa",
-        list(lv),
-    )
-    require(
-        sy.forecast_step_h in (1, 2, 3, 6),
-        w,
-        "synthetic.forecast_step_h",
-        "1, 2, 3 or 6",
-        sy.forecast_step_h,
-    )
-    require(
-        sy.ascent_window_h >= 1, w, "synthetic.ascent_window_h", ">= 1 hour", sy.ascent_window_h
-    )
-    require(
-        1 <= sy.jet_peak_day_of_year <= 366,
-        w,
-        "synthetic.jet_peak_day_of_year",
-        "1..366",
-        sy.jet_peak_day_of_year,
-    )
-    for name in (
-        "synoptic_wind_std_m_s",
-        "mesoscale_wind_std_m_s",
-        "temperature_anomaly_std_k",
-        "jet_seasonal_amplitude_m_s",
-    ):
-        require(getattr(sy, name) >= 0, w, f"synthetic.{name}", ">= 0", getattr(sy, name))
-    for name in (
-        "synoptic_decorrelation_h",
-        "mesoscale_decorrelation_h",
-        "forecast_error_decorrelation_h",
-    ):
-        require(getattr(sy, name) > 0, w, f"synthetic.{name}", "> 0 hours", getattr(sy, name))
-    require(
-        0 <= sy.forecast_error_shared_fraction <= 1,
-        w,
-        "synthetic.forecast_error_shared_fraction",
-        "in [0, 1]",
-        sy.forecast_error_shared_fraction,
-    )
-    require(
-        all(0 <= h <= 23 for h in sy.forecast_inits_utc) and len(sy.forecast_inits_utc) > 0,
-        w,
-        "synthetic.forecast_inits_utc",
-        "hours 0..23",
-        list(sy.forecast_inits_utc),
-    )
-    if cfg.data.synthetic:
-        require(
-            15 <= abs(s.lat) <= 75,
-            w,
-            "site.lat",
-            "|lat| in [15, 75] for the synthetic world (its winds are geostrophic)",
-            s.lat,
-        )
-    return cfg
-
-
 def section_values(cfg: Config, sections, excluded=()) -> dict:
     """``{section: {field: value}}`` for ``sections`` of ``cfg``, without the fields named
     ``"section.field"`` in ``excluded``: what a cache key or a fingerprint hashes, derived from
@@ -673,4 +768,4 @@ def sha256_of(parts) -> str:
 
 def load_config(path: str | Path) -> Config:
     """Read and validate a pipeline config (DESIGN 4.2)."""
-    return validate(load_dataclass(path, Config))
+    return load_dataclass(path, Config).validate()

@@ -391,7 +391,7 @@ def test_nightly_summary_lists_every_lead(tmp_path, capsys):
 
     cfg = load_config(write_outputs(tmp_path))
     text = summary_text(cfg, DAYS[0])
-    assert text.startswith("SYNTHETIC WORLD - nightly 2007-01-15")
+    assert text.startswith("SYNTHETIC world - nightly 2007-01-15")
     lines = text.splitlines()[2:-1]
     assert text.splitlines()[-1].startswith("  margins: none where P_opt < p0")
     assert [line.split()[0] for line in lines] == [f"fc-{x:02d}" for x in LEADS_H]

@@ -202,7 +202,7 @@ def test_day_recording_entities_match_inputs(recorded):
         assert len(strips[0][0]) == FREE_LIFT.size
     assert {"/map/base", "/map/zones", "/map/grid", "/map/labels", "/space/zone"} <= ents
     text = column(day, "/summary", "TextDocument:text", True)[0][0]
-    assert "SYNTHETIC WORLD" in text
+    assert "SYNTHETIC world, not real data" in text
     # one table row per update, in lead order, each with its decision and both margins
     table = [line for line in text.splitlines() if "fc-" in line and line.startswith("| ")]
     names = [line.split("|")[1].strip().removeprefix("**▶ ").strip("*") for line in table]

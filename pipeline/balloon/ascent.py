@@ -247,6 +247,29 @@ def _vent(state, balloon: Balloon, isothermal: bool) -> tuple[np.ndarray, float]
     return state, fill
 
 
+def check_lift_off(
+    balloon: Balloon,
+    site_altitude_m: float = 0.0,
+    *,
+    free_lift: float | None = None,
+    isothermal: bool = False,
+) -> tuple[np.ndarray, float]:
+    """The thermal model's state at rest at ``site_altitude_m`` [m] (gas and film at the air
+    temperature, gas mass of Eq. 20 at ``free_lift``, default the reference) and its fill
+    fraction; ValueError when the net upward force there is not positive."""
+    lift = balloon.reference_free_lift if free_lift is None else free_lift
+    t_a0 = float(us76(site_altitude_m)[0])
+    t_g0 = t_a0 / balloon.gas_temperature_ratio if isothermal else t_a0
+    state = np.array([site_altitude_m, 0.0, t_a0, t_g0, float(gas_mass_kg(lift, balloon))])
+    state, fill = _vent(state, balloon, isothermal)
+    if _thermal_rhs(state, balloon, isothermal)[1] <= 0:
+        raise ValueError(
+            f"free lift {lift} does not lift the balloon off the ground "
+            f"(thermal model, gas {balloon.gas}, volume_max_m3 {balloon.volume_max_m3})"
+        )
+    return state, fill
+
+
 def thermal_ascent(
     balloon: Balloon,
     top_m: float,
@@ -263,16 +286,9 @@ def thermal_ascent(
     step ``time_step_s`` [s]; stops past ``top_m``, at the first apex once venting, or after
     MAX_FLIGHT_S.
     """
-    lift = balloon.reference_free_lift if free_lift is None else free_lift
-    t_a0 = float(us76(site_altitude_m)[0])
-    t_g0 = t_a0 / balloon.gas_temperature_ratio if isothermal else t_a0
-    state = np.array([site_altitude_m, 0.0, t_a0, t_g0, float(gas_mass_kg(lift, balloon))])
-    state, fill = _vent(state, balloon, isothermal)
-    if _thermal_rhs(state, balloon, isothermal)[1] <= 0:
-        raise ValueError(
-            f"free lift {lift} does not lift the balloon off the ground "
-            f"(thermal model, gas {balloon.gas}, volume_max_m3 {balloon.volume_max_m3})"
-        )
+    state, fill = check_lift_off(
+        balloon, site_altitude_m, free_lift=free_lift, isothermal=isothermal
+    )
     full = fill >= 1.0
     rows, ceiling, h = [state.copy()], site_altitude_m if full else float("inf"), time_step_s
     for _ in range(int(np.ceil(MAX_FLIGHT_S / h))):
