@@ -31,9 +31,10 @@ def step_seconds(steps) -> np.ndarray:
 def iso(t, unit: str = "s") -> str:
     """One time (datetime64, or seconds since 1970 rounded to the second) as ISO 8601 text to
     ``unit`` ("s", "m", "h", ...; a coarser unit truncates): "2007-01-15T06:00:00"."""
-    if not np.issubdtype(np.asarray(t).dtype, np.datetime64):
-        t = np.datetime64(int(round(float(t))), "s")
-    return np.datetime_as_string(np.datetime64(t, unit))
+    a = np.asarray(t)
+    if not np.issubdtype(a.dtype, np.datetime64):
+        a = np.asarray(int(round(float(t))), dtype="datetime64[s]")
+    return str(np.datetime_as_string(a.astype(f"datetime64[{unit}]")))
 
 
 def iso_utc(t_s) -> np.ndarray:

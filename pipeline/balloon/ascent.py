@@ -79,16 +79,32 @@ THERMAL_RADIATION = Radiation(gravity_m_s2=G0_M_S2, gas_constant_j_mol_k=R_UNIVE
 
 
 class Balloon(Protocol):
-    """The balloon parameters the ascent models read (e.g. the config's ``[balloon]``)."""
+    """The balloon parameters the ascent models read (e.g. the config's frozen ``[balloon]``:
+    read-only members)."""
 
-    payload_mass_kg: float
-    ballast_mass_kg: float
-    drag_coefficient: float
-    volume_max_m3: float
-    reference_free_lift: float
-    gas: str
-    model: str
-    gas_temperature_ratio: float
+    @property
+    def payload_mass_kg(self) -> float: ...
+
+    @property
+    def ballast_mass_kg(self) -> float: ...
+
+    @property
+    def drag_coefficient(self) -> float: ...
+
+    @property
+    def volume_max_m3(self) -> float: ...
+
+    @property
+    def reference_free_lift(self) -> float: ...
+
+    @property
+    def gas(self) -> str: ...
+
+    @property
+    def model(self) -> str: ...
+
+    @property
+    def gas_temperature_ratio(self) -> float: ...
 
 
 class AscentProfile(NamedTuple):

@@ -1,4 +1,4 @@
-"""`nightly`: bring every output up to date for one launch day (DESIGN 2, issue 7).
+"""`nightly`: bring every output up to date for one launch day (DESIGN 2).
 
 Under the output folder's lock (:mod:`pipeline.lock`): the synthetic world if asked for and
 absent, build-db (incremental), fit-stats, indices, optimize for day D, decide, D's
