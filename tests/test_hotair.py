@@ -1,5 +1,5 @@
 """Hot-air planner (Das, Mukherjee & Cameron 2003): the paper's numbers with the tolerances
-of DAS2003_NOTES.md, solver cross-checks and the `hotair` command end to end."""
+of docs/HOTAIR_PAPER_NOTES.md, solver cross-checks and the `hotair` command end to end."""
 
 import json
 

@@ -23,7 +23,7 @@ from pipeline.constants import GAS_MOLAR_MASS_KG_MOL
 def test_a5_at_13_km_and_sea_level():
     t, p = das_a5([0.0, 13_000.0])
     assert t[1] == 214.4
-    assert p[1] == pytest.approx(16_545.0, abs=0.5)  # DAS2003_NOTES: p_a = 16 545 Pa
+    assert p[1] == pytest.approx(16_545.0, abs=0.5)  # docs/HOTAIR_PAPER_NOTES.md: p_a = 16 545 Pa
     assert p[0] == pytest.approx(101_500.0, rel=2e-3)
     assert t[0] == 282.0  # inversion layer
 

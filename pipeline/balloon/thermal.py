@@ -5,7 +5,7 @@ Reynolds and Nusselt numbers (A1-A4, A6-A7) and the gas emissivity (A8), with th
 gas as a parameter: hot air (Das) or, for the stratospheric ascent model, helium in a
 zero-pressure balloon. Every function is vectorised (numpy arrays of any common shape).
 
-Readings of the print (see DAS2003_NOTES.md): Nu_g uses Carlson & Horn's
+Readings of the print (docs/HOTAIR_PAPER_NOTES.md): Nu_g uses Carlson & Horn's
 0.325 (Gr Pr)^(1/3) above Gr Pr = 1.34681e8 (continuous there); (Nu_a)_2 uses Gr_a;
 forced convection acts only while rising (Re = 0 when descending); Gr uses |Delta T|.
 """

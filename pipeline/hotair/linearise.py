@@ -63,7 +63,7 @@ def scale_params(
 ) -> ScaledParams:
     """Eq. (18) at the linear model's constant ambient pressure p_a [Pa].
 
-    The "m_g" in a2_bar and b2_bar of the print is the molar mass M_a (DAS2003_NOTES).
+    The "m_g" in a2_bar and b2_bar of the print is the molar mass M_a (docs/HOTAIR_PAPER_NOTES.md).
     """
     r = model.rad.gas_constant_j_mol_k
     m_mol = model.gas.molar_mass_kg_mol
