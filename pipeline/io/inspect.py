@@ -26,6 +26,7 @@ from pipeline.io.readers import check_region, expand_paths, grid_spacing_deg, op
 from pipeline.io.soundings import detect_format, path_length_m, read_soundings
 from pipeline.outputs import SYNTHETIC_WORLD
 from pipeline.report import Reporter
+from pipeline.timeaxis import step_seconds
 
 MAX_LISTED = 12
 """Coordinates with more values than this are shown as first..last."""
@@ -119,7 +120,7 @@ def describe_sounding(path: str | Path) -> str | None:
     ]
     if s.track is not None:
         t = s.track
-        dur = (t.time[-1] - t.time[0]) / np.timedelta64(1, "s")
+        dur = float(step_seconds(t.time[-1] - t.time[0]))
         lines.append(
             f"  track: {len(t.time)} "
             + ("GPS fixes" if s.positions == "measured" else f"positions ({s.positions})")
