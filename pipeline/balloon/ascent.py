@@ -79,7 +79,8 @@ THERMAL_RADIATION = Radiation(gravity_m_s2=G0_M_S2, gas_constant_j_mol_k=R_UNIVE
 
 
 class Balloon(Protocol):
-    """The balloon parameters the ascent models read (e.g. the config's frozen ``[balloon]``)."""
+    """The balloon parameters the ascent models read (e.g. the config's frozen ``[balloon]``:
+    read-only members)."""
 
     @property
     def payload_mass_kg(self) -> float: ...
@@ -142,6 +143,13 @@ def scale_factor(free_lift, reference_free_lift: float, balloon: Balloon):
             f"with gas_temperature_ratio {balloon.gas_temperature_ratio})"
         )
     return np.sqrt(lift / lift_hat)
+
+
+def flight_duration_s(t_h_hat_s, k=1.0) -> float:
+    """Time from launch to the highest altitude the reference ascent ``t_h_hat_s`` reaches,
+    flown at scale factor ``k`` (Eq. 11: t_h = t_h_hat / k), rounded up to the second: the
+    window a flight's data must cover. [s]"""
+    return float(np.ceil(np.nanmax(t_h_hat_s) / k))
 
 
 def balloon_volume_m3(gas_mass, temperature_gas_k, pressure_pa, balloon: Balloon):
@@ -255,6 +263,29 @@ def _vent(state, balloon: Balloon, isothermal: bool) -> tuple[np.ndarray, float]
     return state, fill
 
 
+def check_lift_off(
+    balloon: Balloon,
+    site_altitude_m: float = 0.0,
+    *,
+    free_lift: float | None = None,
+    isothermal: bool = False,
+) -> tuple[np.ndarray, float]:
+    """The thermal model's state at rest at ``site_altitude_m`` [m] (gas and film at the air
+    temperature, gas mass of Eq. 20 at ``free_lift``, default the reference) and its fill
+    fraction; ValueError when the net upward force there is not positive."""
+    lift = balloon.reference_free_lift if free_lift is None else free_lift
+    t_a0 = float(us76(site_altitude_m)[0])
+    t_g0 = t_a0 / balloon.gas_temperature_ratio if isothermal else t_a0
+    state = np.array([site_altitude_m, 0.0, t_a0, t_g0, float(gas_mass_kg(lift, balloon))])
+    state, fill = _vent(state, balloon, isothermal)
+    if _thermal_rhs(state, balloon, isothermal)[1] <= 0:
+        raise ValueError(
+            f"free lift {lift} does not lift the balloon off the ground "
+            f"(thermal model, gas {balloon.gas}, volume_max_m3 {balloon.volume_max_m3})"
+        )
+    return state, fill
+
+
 def thermal_ascent(
     balloon: Balloon,
     top_m: float,
@@ -271,16 +302,9 @@ def thermal_ascent(
     step ``time_step_s`` [s]; stops past ``top_m``, at the first apex once venting, or after
     MAX_FLIGHT_S.
     """
-    lift = balloon.reference_free_lift if free_lift is None else free_lift
-    t_a0 = float(us76(site_altitude_m)[0])
-    t_g0 = t_a0 / balloon.gas_temperature_ratio if isothermal else t_a0
-    state = np.array([site_altitude_m, 0.0, t_a0, t_g0, float(gas_mass_kg(lift, balloon))])
-    state, fill = _vent(state, balloon, isothermal)
-    if _thermal_rhs(state, balloon, isothermal)[1] <= 0:
-        raise ValueError(
-            f"free lift {lift} does not lift the balloon off the ground "
-            f"(thermal model, gas {balloon.gas}, volume_max_m3 {balloon.volume_max_m3})"
-        )
+    state, fill = check_lift_off(
+        balloon, site_altitude_m, free_lift=free_lift, isothermal=isothermal
+    )
     full = fill >= 1.0
     rows, ceiling, h = [state.copy()], site_altitude_m if full else float("inf"), time_step_s
     for _ in range(int(np.ceil(MAX_FLIGHT_S / h))):

@@ -32,7 +32,9 @@ from pipeline.io.readers import (
     open_forecast,
 )
 from pipeline.io.soundings import detect_format, path_length_m, read_soundings
+from pipeline.outputs import SYNTHETIC_WORLD
 from pipeline.report import Reporter
+from pipeline.timeaxis import step_seconds
 
 
 class Unusable(DataError):
@@ -84,7 +86,7 @@ def _variable(ds: xr.Dataset, name: str) -> str:
 def describe_gridded(path: Path, site=None) -> str:
     """Description of a netCDF/GRIB analysis or forecast; DataError for an unusable file."""
     kind, ds = open_dataset_any(path)
-    label = " SYNTHETIC" if ds.attrs.get("synthetic") else ""
+    label = f" {SYNTHETIC_WORLD}" if ds.attrs.get("synthetic") else ""
     lines = [f"{path}: {kind}{label}"]
     if label:
         params = {k: v for k, v in ds.attrs.items() if k not in ("synthetic", "Conventions")}
@@ -165,7 +167,7 @@ def describe_sounding(path: str | Path) -> str | None:
         lines.append(f"  bad records left out: {len(skipped)}: {shown}")
     if s.track is not None:
         t = s.track
-        dur = (t.time[-1] - t.time[0]) / np.timedelta64(1, "s")
+        dur = float(step_seconds(t.time[-1] - t.time[0]))
         lines.append(
             f"  track: {len(t.time)} "
             + ("GPS fixes" if s.positions == "measured" else f"positions ({s.positions})")
