@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from pipeline.outputs import (
     CAMPAIGN_NAME,
     CAMPAIGN_RECORDING,
+    DECISION_REPORT_NAME,
+    DECISIONS_CV_NAME,
     DECISIONS_NAME,
     ERROR_STATS_NAME,
     HISTORY_NAME,
@@ -21,9 +23,14 @@ from pipeline.outputs import (
     OPTIMIZE_NAME,
     RECORDINGS_DIR,
     RELIABILITY_NAME,
+    REPORT_HTML_NAME,
     SCORES_NAME,
     THRESHOLDS_NAME,
     TRAJECTORIES_NAME,
+    VALUE_NAME,
+    VERIFICATION_RECORDING,
+    VERIFY_DIR,
+    VERIFY_RELIABILITY_NAME,
 )
 
 DATA = "[data]"
@@ -46,8 +53,8 @@ RULES: tuple[Rule, ...] = (
     Rule("indices", (TRAJECTORIES_NAME, ERROR_STATS_NAME), (INDICES_NAME, THRESHOLDS_NAME)),
     Rule(
         "optimize",
-        (DATA, ERROR_STATS_NAME, THRESHOLDS_NAME),
-        (DECISIONS_NAME, OPTIMIZE_NAME, HISTORY_NAME),
+        (DATA, TRAJECTORIES_NAME, ERROR_STATS_NAME, THRESHOLDS_NAME),
+        (DECISIONS_NAME, OPTIMIZE_NAME, HISTORY_NAME, DECISIONS_CV_NAME),
     ),
     Rule(
         "decide",
@@ -58,6 +65,24 @@ RULES: tuple[Rule, ...] = (
         "record",
         (DECISIONS_NAME, OPTIMIZE_NAME, ERROR_STATS_NAME, CAMPAIGN_NAME),
         (f"{RECORDINGS_DIR}/{CAMPAIGN_RECORDING}",),
+    ),
+    Rule(
+        "verify-decisions",
+        (
+            TRAJECTORIES_NAME,
+            ERROR_STATS_NAME,
+            THRESHOLDS_NAME,
+            DECISIONS_NAME,
+            HISTORY_NAME,
+            DECISIONS_CV_NAME,
+        ),
+        (
+            f"{VERIFY_DIR}/{DECISION_REPORT_NAME}",
+            f"{VERIFY_DIR}/{VERIFY_RELIABILITY_NAME}",
+            f"{VERIFY_DIR}/{VALUE_NAME}",
+            f"{VERIFY_DIR}/{REPORT_HTML_NAME}",
+            f"{RECORDINGS_DIR}/{VERIFICATION_RECORDING}",
+        ),
     ),
 )
 """The stages of `run` and `nightly`, in the order they run."""

@@ -16,11 +16,20 @@ DECISIONS_NAME = "decisions.csv"
 OPTIMIZE_NAME = "optimize.nc"
 HISTORY_NAME = "optimize_history.csv"
 """P_opt and outcomes of the history days (for the Brier scores of `decide`)."""
+DECISIONS_CV_NAME = "decisions_cv.csv"
+"""The decisions of the history days out of sample (DESIGN 4.7): leave one winter out."""
 CAMPAIGN_NAME = "campaign.csv"
 SCORES_NAME = "scores.csv"
 RELIABILITY_NAME = "reliability.csv"
+VERIFY_DIR = "verify"
+DECISION_REPORT_NAME = "decision_report.csv"
+VERIFY_RELIABILITY_NAME = "reliability.csv"
+VALUE_NAME = "value.csv"
+REPORT_HTML_NAME = "report.html"
+"""`verify-decisions` writes these under OUT/verify (DESIGN 4.7)."""
 RECORDINGS_DIR = "recordings"
 CAMPAIGN_RECORDING = "campaign.rrd"
+VERIFICATION_RECORDING = "verification.rrd"
 
 DECISION_COLUMNS = (
     "day",
@@ -75,11 +84,15 @@ HISTORY_COLUMNS = (
     "lead_h",
     "f_opt",
     "p_opt",
+    "p_opt_cv",
     "threshold",
     "decision",
     "actual_success",
     "reason",
 )
+"""optimize_history.csv: p_opt in sample (statistics and thresholds fitted on every history
+day), p_opt_cv out of sample (fitted on the other winters, DESIGN 4.7; empty with one
+winter); threshold and decision are the in-sample ones."""
 
 
 def lead_source(lead_h) -> str:

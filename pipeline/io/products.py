@@ -201,6 +201,27 @@ def read_error_stats(
         )
 
 
+def read_velocity_errors(path: Path, sources) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(days (D,) datetime64[ns], e_east, e_north (D, S, A) [m s-1]) of ``sources`` from
+    error_stats.nc, days sorted; DataError naming the file when a variable or source is
+    missing."""
+    with _open_netcdf(path) as ds:
+        missing = [v for v in ("e_east", "e_north") if v not in ds.variables]
+        if missing:
+            raise DataError(f"{path}: missing variable(s) {', '.join(missing)} (DESIGN 4.4)")
+        have = [str(v) for v in ds["source"].values]
+        absent = [s for s in sources if s not in have]
+        if absent:
+            raise DataError(f"{path}: source: no errors for {', '.join(absent)} (has {have})")
+        sel = ds[["e_east", "e_north"]].sel(source=list(sources)).sortby("day")
+        sel = sel.transpose("day", "source", "altitude")
+        return (
+            sel["day"].values.astype("datetime64[ns]"),
+            sel["e_east"].values.astype(float),
+            sel["e_north"].values.astype(float),
+        )
+
+
 def error_stats_sources(path: Path) -> list[str]:
     """The sources error_stats.nc holds statistics for."""
     with _open_netcdf(path) as ds:

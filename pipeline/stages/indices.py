@@ -27,7 +27,7 @@ from pipeline.stats.indices import (
     ReliabilityIndices,
     decision_thresholds,
     forecast_lead_h,
-    reliability_indices,
+    outcome_indices,
 )
 from pipeline.stats.zones import zone_outcome
 
@@ -52,12 +52,8 @@ def compute_indices(cfg, db: TrajectoryDB, days: np.ndarray):
     act = db.index(ACTUAL)
     pred = [db.index(s) for s in db.predicted]
     valid = np.isfinite(outcome[pred]) & np.isfinite(outcome[act])[None, :]
-    res = reliability_indices(
-        outcome[pred] == 1.0,
-        outcome[act] == 1.0,
-        valid,
-        delta=cfg.stats.delta,
-        min_count=cfg.stats.min_count,
+    res = outcome_indices(
+        outcome[pred], outcome[act], delta=cfg.stats.delta, min_count=cfg.stats.min_count
     )
     return db.predicted, res, (~valid).sum(axis=1)
 

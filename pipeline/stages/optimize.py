@@ -9,12 +9,16 @@ Outputs (atomic): OUT/decisions.csv and OUT/optimize.nc for the campaign days (D
 ``--day`` replaces that day's rows and keeps the others, and a decision already issued is
 a record: only its outcome columns change), and, on a full run, OUT/optimize_history.csv:
 the same optimisation on every history day, which `decide` scores together with the
-campaign (in sample: the statistics were fitted on those days). A day whose data are
-incomplete is skipped and listed in manifest.json.
+campaign (``p_opt`` in sample: the statistics were fitted on those days; ``p_opt_cv`` out
+of sample), and OUT/decisions_cv.csv: every history day optimised and decided again with
+the statistics and thresholds of the other winters (leave one winter out, DESIGN 4.7;
+:mod:`pipeline.verification.cross_validation`). A day whose data are incomplete is
+skipped and listed in manifest.json.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -34,7 +38,9 @@ from pipeline.optimization.tables import decision_rows, optimize_dataset
 from pipeline.outputs import (
     BOARD,
     CONFIRM,
+    DECISIONS_CV_NAME,
     DECISIONS_NAME,
+    ERROR_STATS_NAME,
     HISTORY_COLUMNS,
     HISTORY_NAME,
     NO_DATA,
@@ -45,6 +51,8 @@ from pipeline.outputs import (
     THRESHOLDS_NAME,
     UNKNOWN,
 )
+from pipeline.stats.zones import zone_outcome
+from pipeline.verification.cross_validation import fold_statistics, fold_thresholds, winter_of
 
 
 def issued_f_opt(old: pd.DataFrame | None, days: np.ndarray, leads_h: np.ndarray) -> dict:
@@ -110,6 +118,58 @@ def _select_days(cfg, day) -> tuple[np.ndarray, np.ndarray]:
     return pick, pick[:0]
 
 
+def cross_validated_history(cfg, rep, plan, days: np.ndarray) -> pd.DataFrame:
+    """decisions_cv.csv rows (DESIGN 4.7): the history ``days`` optimised and decided with
+    the statistics (error_stats.nc ``e_east``, ``e_north``) and thresholds (the Table 2 I1
+    of trajectories.nc) of the other winters; no-data rows when the history has one winter."""
+    months, leads = cfg.schedule.season_months, plan.leads_h
+    sources = list(plan.stats.sources)
+    err_days, e_east, e_north = products.read_velocity_errors(
+        cfg.out_dir / ERROR_STATS_NAME, sources
+    )
+    fit = np.isin(err_days, history_days(cfg))
+    stats = fold_statistics(
+        e_east[fit],
+        e_north[fit],
+        winter_of(err_days[fit], months),
+        plan.stats,
+        winter_of(days, months),
+    )
+    db = products.open_trajectories(cfg)
+    hist = products.history_mask(cfg, db)
+    t = cfg.target
+    outcome = zone_outcome(
+        db.lat_deg[hist],
+        db.lon_deg[hist],
+        db.t_h_s[hist],
+        db.altitude_m,
+        t.altitude_min_m,
+        t.altitude_max_m,
+        t.zones,
+    )  # (D, source)
+    thresholds = fold_thresholds(
+        outcome[:, [db.index(s) for s in sources]].T,
+        outcome[:, db.index(products.ACTUAL)],
+        winter_of(db.day[hist], months),
+        winter_of(days, months),
+        delta=cfg.stats.delta,
+        min_count=cfg.stats.min_count,
+    )
+    winters = winter_of(days, months)
+    parts = []
+    for w in np.unique(winters):
+        plan_w = dataclasses.replace(plan, stats=stats[int(w)])
+        (result,) = optimize_day_sets(cfg, rep, plan_w, [days[winters == w]])
+        rows = decision_rows(cfg, result, thresholds[int(w)], leads)
+        if np.unique(winter_of(err_days[fit], months)).size < 2:
+            why = f"leave one winter out: the history holds one winter ({int(w)}) only"
+            rows = rows.assign(decision=NO_DATA, reason=why)
+        parts.append(rows)
+    return pd.concat(parts, ignore_index=True).sort_values(
+        ["day", "lead_h"], ascending=[True, False], ignore_index=True
+    )
+
+
 def run(cfg, rep, day=None, **_options) -> list[Path]:
     """Optimise every campaign day (or ``day``) and lead; write decisions.csv, optimize.nc."""
     t0 = time.monotonic()
@@ -143,8 +203,14 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
         write_netcdf_atomic(ds, out / OPTIMIZE_NAME),
     ]
     if history.days.size:
-        h_rows = decision_rows(cfg, history, thresholds, leads)[list(HISTORY_COLUMNS)]
+        cv_rows = cross_validated_history(cfg, rep, plan, history.days)
+        h_rows = decision_rows(cfg, history, thresholds, leads).merge(
+            cv_rows[["day", "lead_h", "p_opt"]].rename(columns={"p_opt": "p_opt_cv"}),
+            on=["day", "lead_h"],
+            how="left",
+        )[list(HISTORY_COLUMNS)]
         written.append(write_csv_atomic(h_rows, out / HISTORY_NAME))
+        written.append(write_csv_atomic(cv_rows, out / DECISIONS_CV_NAME))
     for path in written:
         rep.wrote(path)
     for d, why in skipped.items():

@@ -107,6 +107,17 @@ def reliability_indices(
     )
 
 
+def outcome_indices(
+    predicted_outcome, actual_outcome, *, delta: float = 0.1, min_count: int = 5
+) -> ReliabilityIndices:
+    """:func:`reliability_indices` from outcomes 1/0/NaN: predicted (source, day), actual
+    (day,); a day whose predicted or actual outcome is NaN (unknown) leaves the counts."""
+    pred = np.asarray(predicted_outcome, dtype=float)
+    act = np.asarray(actual_outcome, dtype=float)
+    valid = np.isfinite(pred) & np.isfinite(act)
+    return reliability_indices(pred == 1.0, act == 1.0, valid, delta=delta, min_count=min_count)
+
+
 _LEAD = re.compile(r"^fc-(\d+)$")
 
 
