@@ -100,6 +100,11 @@ STAGE_LIST: tuple[Stage, ...] = (
         "record", "pipeline.stages.record", "rerun recordings of the results", (CONFIG, OUT, DAY)
     ),
     Stage(
+        "verify-decisions",
+        "pipeline.stages.verify_decisions",
+        "scores of the decisions in and out of sample, with intervals; report.html",
+    ),
+    Stage(
         "nightly",
         "pipeline.stages.nightly",
         "bring everything up to date for one day",
