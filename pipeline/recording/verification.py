@@ -57,10 +57,10 @@ def _step(x, y) -> tuple[np.ndarray, np.ndarray]:
 
 def summary_markdown(data: VerificationData) -> str:
     """The pooled scores as a markdown table, and the counts of the decision table."""
-    tag = " (SYNTHETIC world)" if data.synthetic else ""
+    tag = " (SYNTHETIC world)" if data.synthetic and "synthetic" not in data.site.lower() else ""
     lines = [
-        f"## Decision verification: {data.site}{tag}",
-        "95 % week-block bootstrap intervals; all leads pooled. history_cv: leave one winter out.",
+        f"### Decision verification: {data.site}{tag}",
+        "95 % week-block bootstrap intervals, all leads pooled; history_cv: leave one winter out",
         "",
         "| sample | n | Brier | BSS | MCB | DSC | UNC | AUC | confirm (ok) | stop (failed) |",
         "|---|---|---|---|---|---|---|---|---|---|",
@@ -193,7 +193,7 @@ def _blueprint(frame: PlotFrame) -> rrb.Blueprint:
             rrb.TextDocumentView(origin="summary", name="Scores in and out of sample"),
             rrb.Horizontal(*views[:2]),
             rrb.Horizontal(*views[2:]),
-            row_shares=[0.45, 1.0, 1.0],
+            row_shares=[0.62, 1.0, 1.0],
         ),
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),

@@ -47,7 +47,8 @@ def coverage_by_band(
     masks = np.asarray(band_masks, dtype=bool)
     n_pairs = np.einsum("dsa,ba->bs", usable.astype(float), masks)
     hits = np.einsum("dsak,ba->bsk", inside.astype(float), masks)
-    n_days = np.einsum("dsb->bs", np.einsum("dsa,ba->dsb", usable.astype(float), masks) > 0)
+    tested_day = np.einsum("dsa,ba->dsb", usable.astype(float), masks) > 0
+    n_days = tested_day.sum(axis=0).T  # (B, S)
     with np.errstate(invalid="ignore", divide="ignore"):
         coverage = np.where(n_pairs[..., None] > 0, hits / n_pairs[..., None], np.nan)
     k_days = np.round(np.nan_to_num(coverage) * n_days[..., None])
