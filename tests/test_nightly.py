@@ -31,7 +31,7 @@ from tests.conftest import config_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "configs" / "tiny.toml"
-STEPS = ("build-db", "fit-stats", "indices", "optimize", "decide", "record")
+STEPS = ("build-db", "fit-stats", "indices", "optimize", "decide", "record", "verify-decisions")
 CONFIG = config_toml(data={"analysis": "a_*.nc", "forecast": "f_*.nc"})
 
 
@@ -380,7 +380,7 @@ def test_nightly_with_stand_in_stages(tmp_path, monkeypatch):
     assert entry["day"] == DAYS[1].isoformat()
     assert set(entry["stage_timings_s"]) == {"synth", *STEPS}  # (JSON keys are sorted)
     assert [line.split(":")[0] for line in stream.lines if "] " in line] == [
-        f"nightly [{i}/7] {s}" for i, s in enumerate(["synth", *STEPS], 1)
+        f"nightly [{i}/8] {s}" for i, s in enumerate(["synth", *STEPS], 1)
     ]
     assert (cfg.out_dir / LOCK_NAME).read_text() == ""
 

@@ -29,6 +29,7 @@ def test_steps_in_design_order():
         "optimize",
         "decide",
         "record",
+        "verify-decisions",
     ]
 
 
@@ -74,7 +75,16 @@ def test_run_on_the_tiny_world(tmp_path):
     decisions = pd.read_csv(out / "decisions.csv", parse_dates=["day"])
     days = sorted(set(decisions["day"].dt.date))
     recordings = sorted((out / "recordings").glob("*.rrd"))
-    assert [p.name for p in recordings] == sorted([f"{d}.rrd" for d in days] + ["campaign.rrd"])
+    assert [p.name for p in recordings] == sorted(
+        [f"{d}.rrd" for d in days] + ["campaign.rrd", "verification.rrd"]
+    )
+    report = pd.read_csv(out / "verify" / "decision_report.csv")
+    assert set(report["sample"]) == {"history_cv", "history_in_sample", "campaign"}
+    # the tiny world's history is one winter: nothing to verify out of sample
+    assert (report.loc[report["sample"] == "history_cv", "n"] == 0).all()
+    cv = pd.read_csv(out / "decisions_cv.csv")
+    assert (cv["decision"] == "no-data").all() and cv["reason"].str.contains("one winter").all()
+    assert list(cv.columns) == list(decisions.columns)
     camp = RrdReader(out / "recordings" / "campaign.rrd")
     leads = sorted(decisions["lead_h"].unique(), reverse=True)
     for lead in leads:

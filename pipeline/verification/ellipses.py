@@ -8,7 +8,7 @@
   of the predicted position at an altitude (h1, h2): the statistical forecast N(prediction
   + centre shift, diag(sigma_e t_h)^2) of Eq. (12), drawn as a fixed ensemble, against the
   raw forecast (a point: ES is the distance to the actual position). scoringrules'
-  ``energy_score``, numpy backend. [km]
+  ``es_ensemble`` (its energy score), numpy backend. [km]
 Errors are in velocity-error space (Eq. 1: position error = e t_h), as in
 :mod:`pipeline.stats.calibration`.
 """
@@ -81,6 +81,6 @@ def energy_scores(error_east_m, error_north_m, shift_m, spread_m) -> tuple[float
     if not ok.any():
         return float("nan"), float("nan"), 0
     ens = shift[ok, None, :] + spread[ok, None, :] * standard_ensemble()[None]  # (N, M, 2)
-    es_stat = scoringrules.energy_score(obs[ok], ens, backend="numpy")
+    es_stat = scoringrules.es_ensemble(obs[ok], ens, backend="numpy")
     es_raw = np.hypot(obs[ok, 0], obs[ok, 1])
     return float(np.mean(es_stat)), float(np.mean(es_raw)), int(ok.sum())
