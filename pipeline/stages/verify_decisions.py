@@ -79,12 +79,15 @@ COST_LOSS = np.round(np.arange(0.01, 1.0, 0.01), 2)
 ELLIPSE_LEVELS = (0.5, 0.9, PAPER_LEVEL)
 
 
-def read_sample(path: Path, p_column: str, rep) -> pd.DataFrame | None:
-    """(day, lead_h, p, outcome 1/0/NaN, decision, threshold) of a decisions-like CSV, or
-    None (with a warning) when the file is absent."""
+SAMPLE_COLUMNS = ("day", "lead_h", "p", "outcome", "decision", "threshold")
+
+
+def read_sample(path: Path, p_column: str, rep) -> pd.DataFrame:
+    """(day, lead_h, p, outcome 1/0/NaN, decision, threshold) of a decisions-like CSV; no
+    rows (and a warning) when the file is absent."""
     if not path.exists():
         rep.warn(f"verify-decisions: {path} absent (run optimize without --day): sample empty")
-        return None
+        return pd.DataFrame(columns=list(SAMPLE_COLUMNS))
     df = products.read_decisions_csv(path, ["day", "lead_h", p_column, "decision", "threshold"])
     return pd.DataFrame(
         {
@@ -98,22 +101,16 @@ def read_sample(path: Path, p_column: str, rep) -> pd.DataFrame | None:
     )
 
 
-def groups(df: pd.DataFrame | None, leads) -> list[tuple[str, pd.DataFrame | None]]:
+def groups(df: pd.DataFrame, leads) -> list[tuple[str, pd.DataFrame]]:
     """("all", df) then (lead, rows of that lead) for each lead."""
-    out: list[tuple[str, pd.DataFrame | None]] = [("all", df)]
-    for lead in leads:
-        out.append((str(int(lead)), None if df is None else df[df["lead_h"] == lead]))
-    return out
+    return [("all", df)] + [(str(int(lead)), df[df["lead_h"] == lead]) for lead in leads]
 
 
-def report_row(sample: str, lead: str, df: pd.DataFrame | None) -> dict:
+def report_row(sample: str, lead: str, df: pd.DataFrame) -> dict:
     """One decision_report.csv row."""
-    empty = df is None or df.empty
-    p = np.array([]) if empty else df["p"].to_numpy()
-    o = np.array([]) if empty else df["outcome"].to_numpy()
-    days = np.array([], "datetime64[ns]") if empty else df["day"].to_numpy("datetime64[ns]")
-    s = ds.scores_with_intervals(p, o, days)
-    counts = ds.decision_counts([] if empty else df["decision"].to_numpy(), o, CONFIRM, STOP, BOARD)
+    p, o = df["p"].to_numpy(float), df["outcome"].to_numpy(float)
+    s = ds.scores_with_intervals(p, o, df["day"].to_numpy("datetime64[ns]"))
+    counts = ds.decision_counts(df["decision"].to_numpy(), o, CONFIRM, STOP, BOARD)
     return {
         "sample": sample,
         "lead_h": lead,
@@ -135,11 +132,11 @@ def report_row(sample: str, lead: str, df: pd.DataFrame | None) -> dict:
     }
 
 
-def curve_rows(sample: str, lead: str, df: pd.DataFrame | None):
+def curve_rows(sample: str, lead: str, df: pd.DataFrame):
     """(reliability rows, roc rows, value rows) of one sample and lead."""
-    if df is None or df.empty:
+    p, o = df["p"].to_numpy(float), df["outcome"].to_numpy(float)
+    if not (np.isfinite(p) & np.isfinite(o)).any():
         return [], [], []
-    p, o = df["p"].to_numpy(), df["outcome"].to_numpy()
     band = ds.consistency_band(p, o)
     rel = [
         {"sample": sample, "lead_h": lead, "p": x, "cep": c, "band_lo": lo, "band_hi": hi,

@@ -30,7 +30,7 @@ from scipy.optimize import isotonic_regression
 
 BOOTSTRAP_RESAMPLES = 1000
 INTERVAL_LEVEL = 0.95
-BAND_RESAMPLES = 400
+BAND_RESAMPLES = 200
 BAND_LEVEL = 0.90
 WEEK = np.timedelta64(7, "D")
 

@@ -20,8 +20,9 @@ import numpy as np
 from pipeline.stats.dispersion import inside_error_ellipse, k_for_level
 from pipeline.verification.intervals import clopper_pearson
 
-ENSEMBLE_MEMBERS = 200
-"""Members drawn from the statistical forecast for its energy score."""
+ENSEMBLE_MEMBERS = 64
+"""Members drawn from the statistical forecast for its energy score (the "fair" estimator,
+unbiased for a finite ensemble; its cost grows with the square of the members)."""
 
 
 def coverage_by_band(
@@ -81,6 +82,6 @@ def energy_scores(error_east_m, error_north_m, shift_m, spread_m) -> tuple[float
     if not ok.any():
         return float("nan"), float("nan"), 0
     ens = shift[ok, None, :] + spread[ok, None, :] * standard_ensemble()[None]  # (N, M, 2)
-    es_stat = scoringrules.es_ensemble(obs[ok], ens, backend="numpy")
+    es_stat = scoringrules.es_ensemble(obs[ok], ens, estimator="fair", backend="numpy")
     es_raw = np.hypot(obs[ok, 0], obs[ok, 1])
     return float(np.mean(es_stat)), float(np.mean(es_raw)), int(ok.sum())
