@@ -25,6 +25,8 @@ SAMPLES = ("history_cv", "history_in_sample", "campaign")
 COLOURS = np.array([[60, 140, 230], [170, 170, 170], [230, 70, 60]], np.uint8)
 BAND_COLOUR = (240, 190, 110)
 MARK_COLOUR = (250, 230, 120)
+NO_POINTS = np.empty((0, 2))
+"""The strip of a curve without data (log_curves leaves it out)."""
 
 
 @dataclass(frozen=True)
@@ -85,6 +87,11 @@ def _unit_frame() -> PlotFrame:
     return PlotFrame((0.0, 1.0), (0.0, 1.0), PLOT, PLOT, 30.0)
 
 
+def _value_frame() -> PlotFrame:
+    """Relative value from -0.2 (worse than climatology, clipped) to 1 (perfect)."""
+    return PlotFrame((0.0, 1.0), (-0.2, 1.0), PLOT, PLOT, 30.0)
+
+
 def _log_reliability(rec, data: VerificationData, frame: PlotFrame) -> None:
     e = "reliability"
     ticks = nice_ticks(0.0, 1.0, 6)
@@ -100,7 +107,7 @@ def _log_reliability(rec, data: VerificationData, frame: PlotFrame) -> None:
     strips = []
     for s in SAMPLES:
         r = _pooled(data.reliability, s)
-        strips.append([frame.points(*_step(r["p"], r["cep"]))] if len(r) else [])
+        strips.append([frame.points(*_step(r["p"], r["cep"]))] if len(r) else [NO_POINTS])
     log_curves(rec, e, list(SAMPLES), COLOURS, strips, [1.6])
     log_legend(rec, f"{e}/legend", frame, [*SAMPLES, "band: 90 % if calibrated (cv)"],
                np.vstack([COLOURS, [BAND_COLOUR]]))  # fmt: skip
@@ -116,7 +123,7 @@ def _log_roc(rec, data: VerificationData, frame: PlotFrame) -> None:
     for s in SAMPLES:
         r = _pooled(data.roc, s)
         auc = _pooled(data.report, s)
-        strips.append([frame.points(r["pofd"], r["pod"])] if len(r) else [])
+        strips.append([frame.points(r["pofd"], r["pod"])] if len(r) else [NO_POINTS])
         names.append(f"{s} AUC {auc['auc'].iloc[0]:.3f}" if len(auc) and auc["n"].iloc[0] else s)
     log_curves(rec, e, list(SAMPLES), COLOURS, strips, [1.6])
     log_legend(rec, f"{e}/legend", frame, names, COLOURS)
@@ -129,7 +136,9 @@ def _log_value(rec, data: VerificationData, frame: PlotFrame) -> None:
     strips = []
     for s in SAMPLES:
         v = _pooled(data.value, s)
-        strips.append([frame.points(v["cost_loss"], v["value_p_opt"].clip(-0.2))] if len(v) else [])
+        strips.append(
+            [frame.points(v["cost_loss"], v["value_p_opt"].clip(-0.2))] if len(v) else [NO_POINTS]
+        )
     log_curves(rec, e, list(SAMPLES), COLOURS, strips, [1.6])
     marks, labels = [], []
     cv = data.value[data.value["sample"] == "history_cv"] if len(data.value) else data.value
@@ -178,14 +187,14 @@ def _log_coverage(rec, data: VerificationData, frame: PlotFrame) -> None:
                np.vstack([colours, [(170, 170, 170)]]))  # fmt: skip
 
 
-def _blueprint(frame: PlotFrame) -> rrb.Blueprint:
+def _blueprint(frame: PlotFrame, value_frame: PlotFrame) -> rrb.Blueprint:
     views = [
-        rrb.Spatial2DView(origin=o, name=n, visual_bounds=frame.bounds())
-        for o, n in (
-            ("reliability", "Reliability: CORP curves, all leads"),
-            ("roc", "Discrimination: ROC of P_opt, all leads"),
-            ("value", "Value of acting on P_opt"),
-            ("coverage", "Ellipse coverage in [h1, h2] (Eq. 12)"),
+        rrb.Spatial2DView(origin=o, name=n, visual_bounds=f.bounds())
+        for o, n, f in (
+            ("reliability", "Reliability: CORP curves, all leads", frame),
+            ("roc", "Discrimination: ROC of P_opt, all leads", frame),
+            ("value", "Value of acting on P_opt", value_frame),
+            ("coverage", "Ellipse coverage in [h1, h2] (Eq. 12)", frame),
         )
     ]
     return rrb.Blueprint(
@@ -203,7 +212,7 @@ def _blueprint(frame: PlotFrame) -> rrb.Blueprint:
 
 def write_verification_recording(data: VerificationData, path: str | Path) -> Path:
     """Write OUT/recordings/verification.rrd atomically (the same data, the same content)."""
-    frame = _unit_frame()
+    frame, value_frame = _unit_frame(), _value_frame()
 
     def log(rec: rr.RecordingStream) -> None:
         rec.log(
@@ -213,7 +222,9 @@ def write_verification_recording(data: VerificationData, path: str | Path) -> Pa
         )
         _log_reliability(rec, data, frame)
         _log_roc(rec, data, frame)
-        _log_value(rec, data, frame)
+        _log_value(rec, data, value_frame)
         _log_coverage(rec, data, frame)
 
-    return save_recording(new_recording("verification"), path, blueprint=_blueprint(frame), log=log)
+    return save_recording(
+        new_recording("verification"), path, blueprint=_blueprint(frame, value_frame), log=log
+    )
