@@ -4,12 +4,25 @@ indices with intervals, the ellipse checks, and leave-one-winter-out without lea
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
+
 import numpy as np
+import pandas as pd
 import pytest
 import xarray as xr
 from scipy.stats import binomtest
 
+from pipeline.config import load_config
+from pipeline.days import altitude_grid, history_days
+from pipeline.io import products
+from pipeline.optimization.blocks import optimize_day_sets
+from pipeline.optimization.plan import lead_stats, make_plan
+from pipeline.outputs import lead_source
+from pipeline.report import Reporter
+from pipeline.stages.verify_decisions import REPORT_COLUMNS
 from pipeline.stats.error_stats import VelocityErrorStats
+from pipeline.stats.gaussian import fit_gaussian
 from pipeline.verification import decision_scores as ds
 from pipeline.verification.cross_validation import (
     fold_statistics,
@@ -242,3 +255,78 @@ def test_one_winter_leaves_nothing_out_of_sample():
     e = np.ones((10, 2, 3))
     only = fold_statistics(e, e, np.full(10, 2005), _stats())
     assert np.isnan(only[2005].std_east).all()
+
+
+# ----------------------------------------------------------------------------- end to end
+
+TINY = Path(__file__).resolve().parents[1] / "configs" / "tiny.toml"
+
+
+@pytest.fixture(scope="module")
+def two_winters(tmp_path_factory):
+    """The tiny world's settings over two winters (Jan 26-31 2005, Jan 1-4 2006), every stage
+    up to verify-decisions run in process."""
+    from pipeline.stages import build_db, fit_stats, indices, optimize, synth, verify_decisions
+
+    folder = tmp_path_factory.mktemp("two_winters")
+    text = TINY.read_text()
+    for old, new in (
+        ("history_start = 2005-01-01", "history_start = 2005-01-26"),
+        ("history_end = 2005-01-20", "history_end = 2006-01-04"),
+        ("campaign_start = 2005-02-01", "campaign_start = 2006-01-05"),
+        ("campaign_end = 2005-02-05", "campaign_end = 2006-01-06"),
+        ("../data_samples/tiny/", "data/"),
+        ('dir = "../out/tiny"', 'dir = "out"'),
+    ):
+        assert old in text
+        text = text.replace(old, new)
+    path = folder / "two_winters.toml"
+    path.write_text(text)
+    cfg = load_config(path)
+    rep = Reporter(-1)
+    for stage in (synth, build_db, fit_stats, indices, optimize, verify_decisions):
+        stage.run(cfg, rep)
+    return cfg
+
+
+@pytest.mark.slow
+def test_each_winter_is_decided_with_the_other_winters_only(two_winters):
+    cfg = two_winters
+    out = cfg.out_dir
+    cv = pd.read_csv(out / "decisions_cv.csv", parse_dates=["day"])
+    history = pd.read_csv(out / "optimize_history.csv", parse_dates=["day"])
+    leads = np.array(sorted(cfg.schedule.forecast_leads_h, reverse=True))
+    alt = altitude_grid(cfg.stats, cfg.site.altitude_m)
+    sources = [lead_source(x) for x in leads]
+    in_sample = lead_stats(cfg, leads, alt)
+    err_days, e_east, e_north = products.read_velocity_errors(out / "error_stats.nc", sources)
+    winters = winter_of(err_days, cfg.schedule.season_months)
+    hist = np.isin(err_days, history_days(cfg))  # the campaign days of 2006 fit nothing
+    assert sorted(set(winters[hist])) == [2005, 2006]
+    for w, other in ((2005, 2006), (2006, 2005)):
+        train = hist & (winters == other)
+        fit_e, fit_n = fit_gaussian(e_east[train]), fit_gaussian(e_north[train])
+        stats = dataclasses.replace(
+            in_sample, mean_east=fit_e.mean, std_east=fit_e.std, mean_north=fit_n.mean,
+            std_north=fit_n.std,
+        )  # fmt: skip
+        days = err_days[(winters == w) & np.isin(err_days, history["day"].to_numpy())]
+        (result,) = optimize_day_sets(cfg, Reporter(-1), make_plan(cfg, alt, leads, stats), [days])
+        mine = cv[cv["day"].isin(days)].sort_values(["day", "lead_h"], ascending=[True, False])
+        assert mine["p_opt"].to_numpy() == pytest.approx(result.arrays["p_opt"].ravel(), abs=1e-12)
+    merged = history.merge(cv, on=["day", "lead_h"], suffixes=("", "_of_cv"))
+    assert np.array_equal(merged["p_opt_cv"].to_numpy(), merged["p_opt_of_cv"].to_numpy())
+    assert not np.allclose(history["p_opt"], history["p_opt_cv"])  # out of sample differs
+    report = pd.read_csv(out / "verify" / "decision_report.csv")
+    assert list(report.columns) == list(REPORT_COLUMNS)
+    pooled = report[report["lead_h"] == "all"].set_index("sample")
+    assert (
+        pooled.loc["history_cv", "n"]
+        == np.isfinite(cv["p_opt"]).sum()
+        - (cv["actual_success"].isin(["unknown", "pending"]) & np.isfinite(cv["p_opt"])).sum()
+    )
+    assert pooled.loc["history_cv", "brier"] == pytest.approx(
+        pooled.loc["history_cv", "mcb"] - pooled.loc["history_cv", "dsc"]
+        + pooled.loc["history_cv", "unc"]
+    )  # fmt: skip
+    assert (out / "verify" / "report.html").read_text().count("data:image/png;base64,") == 3
