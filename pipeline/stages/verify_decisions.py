@@ -12,7 +12,8 @@ under OUT/verify (atomically):
   under calibration and MCB's p-value; roc.csv: the ROC curve;
 - value.csv: relative economic value against the cost/loss ratio alpha of a scrubbed day to
   a failed launch, of acting on P_opt and of the procedure's confirm, with each lead's
-  threshold as its operating point alpha = 1 - threshold;
+  threshold (for history_cv the mean of its winters' thresholds) as its operating point
+  alpha = 1 - threshold;
 - indices_intervals.csv: I1 and I2 (Table 1) with Hoeffding and Clopper-Pearson intervals,
   the thresholds (Table 2) with week-block bootstrap intervals;
 - ellipses.csv: Eq. (12) coverage against nominal per altitude band and lead, with

@@ -175,8 +175,6 @@ def report_page(
         if synthetic
         else ""
     )
-    ind = indices.copy()
-    energy_t = energy.copy()
     return f"""<!DOCTYPE html><html><head><meta charset="utf-8">
 <title>Decision verification: {html.escape(site)}</title><style>{CSS}</style></head><body>
 <h1>How far can the board trust P_opt and a "confirm"? {html.escape(site)}</h1>{warn}
@@ -202,12 +200,12 @@ launching or always scrubbing. A threshold t serves boards whose failed launch c
 <h2>The paper's indices with intervals (Table 1, Table 2)</h2>
 <p class="note">Hoeffding at 1 - delta (the paper's bound), Clopper-Pearson (exact, 95 %);
 thresholds (I1 of fc-LL) with week-block bootstrap intervals (95 %).</p>
-{_table(ind)}
+{_table(indices)}
 <h2>Dispersion ellipses (Eq. 12)</h2>
 {coverage_figure(ellipses)}
 <p class="note">Energy score of the predicted position at h1 and h2 [km]: the statistical
 ellipse (Gaussian of the fitted errors) against the raw forecast (a point); skill = 1 -
 ES_ellipse / ES_raw.</p>
-{_table(energy_t)}
+{_table(energy)}
 </body></html>
 """
