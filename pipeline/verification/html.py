@@ -33,6 +33,12 @@ def _png(fig) -> str:
     return f'<img alt="" src="data:image/png;base64,{base64.b64encode(buf.getvalue()).decode()}">'
 
 
+def _legend(ax, **kwargs) -> None:
+    """A legend when something on ``ax`` has a label (an empty sample draws nothing)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kwargs)
+
+
 def _pooled(df: pd.DataFrame, sample: str) -> pd.DataFrame:
     if df.empty:
         return df
@@ -60,7 +66,7 @@ def reliability_figure(reliability: pd.DataFrame) -> str:
         ax.set_xlim(0, 1)
         ax.set_ylim(0, 1)
     axes[0].set_ylabel("recalibrated probability (CEP)")
-    axes[0].legend(loc="upper left", fontsize=8)
+    _legend(axes[0], loc="upper left", fontsize=8)
     return _png(fig)
 
 
@@ -79,7 +85,7 @@ def roc_value_figure(roc: pd.DataFrame, value: pd.DataFrame, report: pd.DataFram
             ax.plot(r["pofd"], r["pod"], color=SAMPLE_COLOURS[sample],
                     label=f"{title}: AUC {auc['auc'].iloc[0]:.3f}")  # fmt: skip
     ax.set(xlabel="false-alarm rate", ylabel="hit rate", title="ROC of P_opt (all leads)")
-    ax.legend(fontsize=7, loc="lower right")
+    _legend(ax, fontsize=7, loc="lower right")
     ax = axes[1]
     for sample, title in SAMPLE_TITLES.items():
         v = _pooled(value, sample)
@@ -89,7 +95,7 @@ def roc_value_figure(roc: pd.DataFrame, value: pd.DataFrame, report: pd.DataFram
            title="acting on P_opt (launch if P_opt >= 1 - alpha)", ylim=(-0.2, 1),
            xlim=(0, 1))  # fmt: skip
     ax.axhline(0, color="k", lw=0.6)
-    ax.legend(fontsize=7)
+    _legend(ax, fontsize=7)
     ax = axes[2]
     cv = value[value["sample"] == "history_cv"] if len(value) else value
     if not len(cv):
@@ -108,7 +114,7 @@ def roc_value_figure(roc: pd.DataFrame, value: pd.DataFrame, report: pd.DataFram
            title=f"the procedure's confirm per lead ({name});\n"
            "dot: threshold's alpha = 1 - t")  # fmt: skip
     ax.axhline(0, color="k", lw=0.6)
-    ax.legend(fontsize=7, ncol=2)
+    _legend(ax, fontsize=7, ncol=2)
     fig.tight_layout()
     return _png(fig)
 
@@ -135,7 +141,7 @@ def coverage_figure(ellipses: pd.DataFrame) -> str:
         ax.set_title(f"nominal {100 * lv:g} %", fontsize=10)
     if levels:
         axes[0][0].set_ylabel("share inside the Eq. (12) ellipse")
-        axes[0][0].legend(fontsize=7, ncol=2)
+        _legend(axes[0][0], fontsize=7, ncol=2)
     fig.suptitle("ellipse coverage, history out of sample (Clopper-Pearson 95 %)", fontsize=10)
     fig.tight_layout()
     return _png(fig)
