@@ -186,8 +186,8 @@ class Decision:
 class Fetch:
     """Public archives that `fetch` reads (DESIGN 4.5); URLs may name a mirror or a test server."""
 
-    analysis: Literal["cds", "arco", "none"] = "cds"
-    forecast: Literal["gfs", "ecmwf-open", "none"] = "gfs"
+    analysis: Literal["cds", "arco", "ncei", "none"] = "cds"
+    forecast: Literal["gfs", "ecmwf-open", "ncei", "rda", "none"] = "gfs"
     soundings: Literal["igra2", "wyoming", "none"] = "none"
     station: str = ""
     """Radiosonde station for soundings (IGRA2 id such as "ITM00016560", or WMO number)."""
@@ -199,6 +199,14 @@ class Fetch:
     ecmwf_url: str = "https://data.ecmwf.int/forecasts"
     arco_url: str = "gs://gcp-public-data-arco-era5/ar/full_37-1h-0p25deg-chunk-1.zarr-v3"
     cds_url: str = "https://cds.climate.copernicus.eu/api"
+    cds_grid_deg: float = 0.25
+    """ERA5 grid asked of the CDS: 0.25 (native), 0.5 or 1.0 [deg] (download 1, 1/4, 1/16)."""
+    ncei_url: str = "https://www.ncei.noaa.gov/thredds"
+    """NCEI's THREDDS base (DESIGN 4.6): NCSS answers GFS 0.5 deg forecasts and analyses."""
+    rda_url: str = "https://tds.gdex.ucar.edu/thredds"
+    """NCAR's THREDDS base (ds084.1): NCSS answers GFS 0.25 deg forecasts since 2015."""
+    ncei_accept: Literal["netcdf4", "netcdf"] = "netcdf4"
+    """The format NCSS is asked for (netCDF-4, or netCDF-3 where a server lacks it)."""
     igra2_url: str = "https://www1.ncdc.noaa.gov/pub/data/igra"
     """IGRA v2 root (siphon's): station files at data/data-por/<id>-data.txt.zip."""
     wyoming_url: str = "https://weather.uwyo.edu/wsgi"
@@ -534,6 +542,13 @@ def validate(cfg: Config) -> Config:
     )
     fe = cfg.fetch
     require(fe.half_width_deg > 0, w, "fetch.half_width_deg", "> 0", fe.half_width_deg)
+    require(
+        fe.cds_grid_deg in (0.25, 0.5, 1.0),
+        w,
+        "fetch.cds_grid_deg",
+        "0.25, 0.5 or 1.0",
+        fe.cds_grid_deg,
+    )
     require(
         fe.gfs_resolution_deg in (0.25, 0.5, 1.0),
         w,
