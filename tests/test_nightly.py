@@ -29,7 +29,7 @@ from pipeline.report import Reporter
 from pipeline.stages.nightly import covered_days, remove_temporaries
 from tests.conftest import ROOT, TINY, TINY_DATA, config_toml, run_main, tiny_config
 
-STEPS = ("build-db", "fit-stats", "indices", "optimize", "decide", "record")
+STEPS = ("build-db", "fit-stats", "indices", "optimize", "decide", "record", "verify-decisions")
 CONFIG = config_toml(data={"analysis": "a_*.nc", "forecast": "f_*.nc"})
 
 
@@ -384,7 +384,7 @@ def test_nightly_with_stand_in_stages(tmp_path, monkeypatch):
     assert entry["day"] == DAYS[1].isoformat()
     assert set(entry["stage_timings_s"]) == {"synth", *STEPS}  # (JSON keys are sorted)
     assert [line.split(":")[0] for line in stream.lines if "] " in line] == [
-        f"nightly [{i}/7] {s}" for i, s in enumerate(["synth", *STEPS], 1)
+        f"nightly [{i}/8] {s}" for i, s in enumerate(["synth", *STEPS], 1)
     ]
     assert (cfg.out_dir / LOCK_NAME).read_text() == ""
 
