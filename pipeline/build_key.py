@@ -18,6 +18,7 @@ EXCLUDED_SECTIONS = {
     "output": "where results go",
     "compute": "where the work runs (same results)",
     "fetch": "where the input files come from (their paths are in [data])",
+    "climatology": "the planning climatology's free-lift grid (it does not read the database)",
 }
 EXCLUDED_FIELDS = {
     "site.name": "a label",
@@ -26,6 +27,7 @@ EXCLUDED_FIELDS = {
     "schedule.campaign_start": "which days are built",
     "schedule.campaign_end": "which days are built",
     "schedule.season_months": "which days are built",
+    "schedule.launch_hours_utc": "which launches are built (a day's datetime carries its hour)",
     "schedule.decision_lead_h": "when a decision is due",
     "balloon.free_lift_min": "optimize's free-lift grid (build-db flies the reference)",
     "balloon.free_lift_max": "optimize's free-lift grid",

@@ -46,6 +46,36 @@ class Schedule:
     """History days are kept only in these months (the campaign season)."""
     decision_lead_h: float = 3.0
     """The launch decision is due this long before launch (time for inflation). [h]"""
+    launch_hours_utc: tuple[int, ...] = ()
+    """The launch window, hours UTC (DESIGN 4.8); () = ``(launch_hour_utc,)``, one hour."""
+
+    @property
+    def window_hours(self) -> tuple[int, ...]:
+        """The launch hours of the window, ascending. [h UTC]"""
+        return tuple(sorted(self.launch_hours_utc)) or (self.launch_hour_utc,)
+
+    @property
+    def windowed(self) -> bool:
+        """True when ``launch_hours_utc`` is given: the outputs carry a launch hour."""
+        return bool(self.launch_hours_utc)
+
+    def check_window(self, where: str) -> None:
+        """ConfigError unless the window's hours are distinct hours 0..23 that the forecast
+        leads can serve (a run out before the decision is due: a lead > decision_lead_h)."""
+        key = "schedule.launch_hours_utc"
+        hours = list(self.launch_hours_utc)
+        for i, h in enumerate(hours):
+            require(0 <= h <= 23, where, f"{key}[{i}]", "an hour 0..23", h)
+        require(len(set(hours)) == len(hours), where, key, "distinct hours", hours)
+        require(
+            max(self.forecast_leads_h, default=0) > self.decision_lead_h,
+            where,
+            key,
+            f"hours the forecast leads can serve (a lead longer than decision_lead_h = "
+            f"{self.decision_lead_h:g} h, so that a run is out before the decision is due); "
+            f"forecast_leads_h are",
+            list(self.forecast_leads_h),
+        )
 
 
 @dataclass(frozen=True)
@@ -210,6 +240,15 @@ class Fetch:
 
 
 @dataclass(frozen=True)
+class Climatology:
+    """The planning climatology (`climatology`, DESIGN 4.8)."""
+
+    free_lift_steps: int = 8
+    """Free lifts flown per launch: this many on [free_lift_min, free_lift_max], plus the
+    reference one."""
+
+
+@dataclass(frozen=True)
 class Output:
     dir: str = "out"
 
@@ -235,6 +274,7 @@ class Config:
     compute: Compute = field(default_factory=Compute)
     synthetic: Synthetic = field(default_factory=Synthetic)
     fetch: Fetch = field(default_factory=Fetch)
+    climatology: Climatology = field(default_factory=Climatology)
     path: Path = Path("config.toml")
     """The file it was read from (not a TOML key)."""
     sha256: str = ""
@@ -423,6 +463,7 @@ def validate(cfg: Config) -> Config:
     require(
         0 <= sc.launch_hour_utc <= 23, w, "schedule.launch_hour_utc", "0..23", sc.launch_hour_utc
     )
+    sc.check_window(w)
     require(sc.sounding_lead_h > 0, w, "schedule.sounding_lead_h", "> 0 hours", sc.sounding_lead_h)
     require(len(sc.forecast_leads_h) > 0, w, "schedule.forecast_leads_h", "at least one lead", [])
     for i, lead in enumerate(sc.forecast_leads_h):
@@ -483,6 +524,8 @@ def validate(cfg: Config) -> Config:
         b.gas_temperature_ratio,
     )
     require(b.free_lift_steps >= 3, w, "balloon.free_lift_steps", ">= 3", b.free_lift_steps)
+    steps = cfg.climatology.free_lift_steps
+    require(steps >= 2, w, "climatology.free_lift_steps", ">= 2", steps)
     t = cfg.target
     require(t.altitude_min_m >= 0, w, "target.altitude_min_m", ">= 0", t.altitude_min_m)
     require(

@@ -16,8 +16,22 @@ def _dates(start: dt.date, end: dt.date) -> list[dt.date]:
 
 
 def launch_time(date: dt.date, schedule: Schedule) -> np.datetime64:
-    """Launch datetime of a calendar day (UTC), as datetime64[ns]."""
+    """Launch datetime of a calendar day (UTC) at ``launch_hour_utc``, as datetime64[ns]."""
     return np.datetime64(date.isoformat(), "ns") + np.timedelta64(schedule.launch_hour_utc, "h")
+
+
+def window_launches(dates, schedule: Schedule) -> np.ndarray:
+    """Launch datetimes (datetime64[ns], sorted) of every hour of the window
+    (``schedule.window_hours``) on each of ``dates``."""
+    day0 = np.array([np.datetime64(d.isoformat(), "ns") for d in dates], dtype="datetime64[ns]")
+    hours = np.array(schedule.window_hours, dtype="timedelta64[h]").astype("timedelta64[ns]")
+    return np.sort((day0[:, None] + hours[None, :]).ravel())
+
+
+def launch_hour(days) -> np.ndarray:
+    """The launch hour UTC (int) of launch datetimes."""
+    d = np.asarray(days, dtype="datetime64[ns]")
+    return ((d - d.astype("datetime64[D]")) // np.timedelta64(1, "h")).astype(np.int64)
 
 
 def next_launch_day(schedule: Schedule, now: dt.datetime) -> dt.date:
@@ -28,17 +42,18 @@ def next_launch_day(schedule: Schedule, now: dt.datetime) -> dt.date:
 
 
 def history_days(cfg: Config) -> np.ndarray:
-    """Launch datetimes of the statistics database: history dates in the season months."""
+    """Launch datetimes of the statistics database: history dates in the season months, every
+    hour of the window."""
     sc = cfg.schedule
     dates = [d for d in _dates(sc.history_start, sc.history_end) if d.month in sc.season_months]
-    return np.array([launch_time(d, sc) for d in dates], dtype="datetime64[ns]")
+    return window_launches(dates, sc)
 
 
 def campaign_days(cfg: Config) -> np.ndarray:
-    """Launch datetimes of the launch window (every day from campaign_start to campaign_end)."""
+    """Launch datetimes of the launch window (every day from campaign_start to campaign_end,
+    every hour of the window)."""
     sc = cfg.schedule
-    dates = _dates(sc.campaign_start, sc.campaign_end)
-    return np.array([launch_time(d, sc) for d in dates], dtype="datetime64[ns]")
+    return window_launches(_dates(sc.campaign_start, sc.campaign_end), sc)
 
 
 def all_days(cfg: Config) -> np.ndarray:

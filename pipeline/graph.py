@@ -14,6 +14,9 @@ from dataclasses import dataclass
 from pipeline.outputs import (
     CAMPAIGN_NAME,
     CAMPAIGN_RECORDING,
+    CLIMATOLOGY_DETAIL_NAME,
+    CLIMATOLOGY_NAME,
+    CLIMATOLOGY_RECORDING,
     DECISIONS_NAME,
     ERROR_STATS_NAME,
     HISTORY_NAME,
@@ -58,6 +61,11 @@ RULES: tuple[Rule, ...] = (
         "record",
         (DECISIONS_NAME, OPTIMIZE_NAME, ERROR_STATS_NAME, CAMPAIGN_NAME),
         (f"{RECORDINGS_DIR}/{CAMPAIGN_RECORDING}",),
+    ),
+    Rule(
+        "climatology",
+        (DATA,),
+        (CLIMATOLOGY_NAME, CLIMATOLOGY_DETAIL_NAME, f"{RECORDINGS_DIR}/{CLIMATOLOGY_RECORDING}"),
     ),
 )
 """The stages of `run` and `nightly`, in the order they run."""

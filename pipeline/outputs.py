@@ -21,6 +21,20 @@ SCORES_NAME = "scores.csv"
 RELIABILITY_NAME = "reliability.csv"
 RECORDINGS_DIR = "recordings"
 CAMPAIGN_RECORDING = "campaign.rrd"
+CLIMATOLOGY_NAME = "climatology.csv"
+"""Per (month, launch_hour_utc): n_days, success_rate, ci_lo, ci_hi, f_best_median (4.8)."""
+CLIMATOLOGY_DETAIL_NAME = "climatology.nc"
+"""Per (day, launch_hour_utc, free_lift): the actual trajectory's outcome."""
+CLIMATOLOGY_RECORDING = "climatology.rrd"
+CLIMATOLOGY_COLUMNS = (
+    "month",
+    "launch_hour_utc",
+    "n_days",
+    "success_rate",
+    "ci_lo",
+    "ci_hi",
+    "f_best_median",
+)
 
 DECISION_COLUMNS = (
     "day",

@@ -78,8 +78,11 @@ def log_axes(
     y_label: str,
     x_fmt: str = "{:g}",
     y_fmt: str = "{:g}",
+    x_labels: list[str] | None = None,
+    y_labels: list[str] | None = None,
 ) -> None:
-    """Frame, grid lines at the ticks, tick labels outside the frame, and both captions."""
+    """Frame, grid lines at the ticks, tick labels outside the frame, and both captions;
+    ``x_labels``/``y_labels`` replace the formatted tick values (one per tick)."""
     x_ticks = np.asarray(x_ticks, dtype=np.float64)
     y_ticks = np.asarray(y_ticks, dtype=np.float64)
     x0, x1 = frame.x_lim
@@ -109,7 +112,9 @@ def log_axes(
         ]
     )
     labels = (
-        [x_fmt.format(v) for v in x_ticks] + [y_fmt.format(v) for v in y_ticks] + [x_label, y_label]
+        (x_labels if x_labels is not None else [x_fmt.format(v) for v in x_ticks])
+        + (y_labels if y_labels is not None else [y_fmt.format(v) for v in y_ticks])
+        + [x_label, y_label]
     )
     rec.log(
         f"{entity}/ticks",

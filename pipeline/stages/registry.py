@@ -100,6 +100,12 @@ STAGE_LIST: tuple[Stage, ...] = (
         "record", "pipeline.stages.record", "rerun recordings of the results", (CONFIG, OUT, DAY)
     ),
     Stage(
+        "climatology",
+        "pipeline.stages.climatology",
+        "success per month and launch hour of the history's actual trajectories",
+        (CONFIG, OUT, SCHEDULER),
+    ),
+    Stage(
         "nightly",
         "pipeline.stages.nightly",
         "bring everything up to date for one day",
