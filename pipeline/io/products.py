@@ -168,12 +168,21 @@ def skipped_days(cfg, db: TrajectoryDB) -> dict[str, str]:
 
 
 def read_error_stats(
-    path: Path, sources, altitude_m=None, centre: str = BIAS_CORRECTED
+    path: Path, sources, altitude_m=None, centre: str = BIAS_CORRECTED, launch_hour=None
 ) -> VelocityErrorStats:
     """The statistics of ``sources`` from error_stats.nc under the ``centre`` convention
-    (``[stats] centre``); DataError naming the file when a variable or a source is missing,
-    or the altitude grid differs from ``altitude_m``."""
+    (``[stats] centre``), those of ``launch_hour`` when the file holds a launch window (dim
+    launch_hour_utc); DataError naming the file when a variable, a source or the hour is
+    missing, or the altitude grid differs from ``altitude_m``."""
     with _open_netcdf(path) as ds:
+        if "launch_hour_utc" in ds.dims:
+            hours = [int(h) for h in ds["launch_hour_utc"].values]
+            if launch_hour not in hours:
+                raise DataError(
+                    f"{path}: launch_hour_utc: no statistics for hour {launch_hour} (has "
+                    f"{hours}); rerun fit-stats"
+                )
+            ds = ds.sel(launch_hour_utc=launch_hour)
         missing = [v for v in STAT_NAMES if v not in ds.variables]
         if missing:
             raise DataError(f"{path}: missing variable(s) {', '.join(missing)} (DESIGN 4.4)")
@@ -210,11 +219,16 @@ def error_stats_sources(path: Path) -> list[str]:
 # ----------------------------------------------------------------------------- CSV outputs
 
 
-def read_thresholds(path: Path, leads_h) -> np.ndarray:
-    """Decision threshold of each lead (L,) from thresholds.csv (NaN: undefined index)."""
+def read_thresholds(path: Path, leads_h, launch_hour=None) -> np.ndarray:
+    """Decision threshold of each lead (L,) from thresholds.csv (NaN: undefined index), of
+    ``launch_hour`` when the file holds a launch window (column launch_hour_utc)."""
     df = _read_csv(path)
     if not {"lead_h", "threshold"} <= set(df.columns):
         raise DataError(f"{path}: expected columns lead_h, threshold; found {list(df.columns)}")
+    if "launch_hour_utc" in df.columns:
+        df = df[df["launch_hour_utc"].astype(int) == launch_hour]
+        if df.empty:
+            raise DataError(f"{path}: launch_hour_utc: no thresholds for hour {launch_hour}")
     by_lead = dict(zip(df["lead_h"].astype(int), df["threshold"].astype(float), strict=True))
     missing = [int(lead) for lead in leads_h if int(lead) not in by_lead]
     if missing:

@@ -15,14 +15,17 @@ from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.probability import free_lift_grid, zone_bounds
 
 
-def lead_stats(cfg, leads_h: np.ndarray, altitude_m: np.ndarray) -> VelocityErrorStats:
+def lead_stats(
+    cfg, leads_h: np.ndarray, altitude_m: np.ndarray, launch_hour: int | None = None
+) -> VelocityErrorStats:
     """The statistics of the sources fc-LL of ``leads_h`` from OUT/error_stats.nc, (L, A),
-    under the config's ``[stats] centre``."""
+    under the config's ``[stats] centre`` (those of ``launch_hour`` in a launch window)."""
     return products.read_error_stats(
         cfg.out_dir / ERROR_STATS_NAME,
         [lead_source(lead) for lead in leads_h],
         altitude_m,
         centre=cfg.stats.centre,
+        launch_hour=launch_hour,
     )
 
 

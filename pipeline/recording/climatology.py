@@ -19,9 +19,9 @@ from pipeline.recording.plot2d import PlotFrame, log_axes, log_legend, nice_tick
 
 NO_DATA_RGB = (45, 45, 45)
 RATE_COLOR_STOPS = np.array(
-    [(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), (253, 231, 37)], dtype=float
+    [(72, 35, 116), (59, 82, 139), (33, 145, 140), (94, 201, 98), (253, 231, 37)], dtype=float
 )
-"""Colour of a success rate 0, 0.25, 0.5, 0.75, 1 (viridis), linear in between."""
+"""Colour of a success rate 0, 0.25, 0.5, 0.75, 1 (viridis from 0.1), linear in between."""
 FRAME_W, FRAME_H = 100.0, 60.0
 """Plot units of every frame (the views' bounds fit them)."""
 
@@ -100,8 +100,10 @@ def calendar(data: ClimatologyData) -> tuple[list[str], int, np.ndarray]:
 
 
 def _log_cells(rec, entity: str, frame: PlotFrame, rgb: np.ndarray) -> None:
-    """An image (rows top to bottom) filling the frame, one pixel a cell."""
-    rows, cols = rgb.shape[:2]
+    """An image (rows top to bottom) filling the frame, 2 x 2 pixels a cell (rerun would
+    squeeze a single row or column away)."""
+    pixels = np.repeat(np.repeat(rgb, 2, axis=0), 2, axis=1)
+    rows, cols = pixels.shape[:2]
     rec.log(
         entity,
         rr.Transform3D(
@@ -110,7 +112,7 @@ def _log_cells(rec, entity: str, frame: PlotFrame, rgb: np.ndarray) -> None:
         ),
         static=True,
     )
-    rec.log(entity, rr.Image(np.ascontiguousarray(rgb)), static=True)
+    rec.log(entity, rr.Image(np.ascontiguousarray(pixels), color_model="RGB"), static=True)
 
 
 def _rate_legend(rec, entity: str, frame: PlotFrame) -> None:
@@ -206,18 +208,21 @@ def _best_free_lift(rec, data: ClimatologyData) -> None:
         ),
         static=True,
     )
-    pts = frame.points(data.hours, f_med)
-    rec.log(
-        "best_free_lift/median",
-        rr.LineStrips2D([pts], radii=rr.Radius.ui_points(2.0), colors=[(230, 230, 90)]),
-        static=True,
-    )
-    rate_pts = frame.points(data.hours, pct[0] + rate * (pct[1] - pct[0]))
-    rec.log(
-        "best_free_lift/success_rate",
-        rr.LineStrips2D([rate_pts], radii=rr.Radius.ui_points(1.2), colors=[(240, 120, 60)]),
-        static=True,
-    )
+    for name, values, color, width in (
+        ("median", f_med, (230, 230, 90), 2.0),
+        ("success_rate", pct[0] + rate * (pct[1] - pct[0]), (240, 120, 60), 1.2),
+    ):
+        pts = frame.points(data.hours, values)
+        rec.log(
+            f"best_free_lift/{name}",
+            rr.LineStrips2D([pts], radii=rr.Radius.ui_points(width), colors=[color]),
+            static=True,
+        )
+        rec.log(
+            f"best_free_lift/{name}_points",
+            rr.Points2D(pts, radii=rr.Radius.ui_points(2.5 * width), colors=[color]),
+            static=True,
+        )
     log_axes(
         rec,
         "best_free_lift",

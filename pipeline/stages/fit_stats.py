@@ -7,13 +7,15 @@ the out-of-sample coverage of the Eq. (12) ellipses, and writes OUT/error_stats.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
-from pipeline.days import campaign_days
+from pipeline.days import campaign_days, launch_hour
+from pipeline.errors import DataError
 from pipeline.io.atomic import write_netcdf_atomic
 from pipeline.io.manifest import describe_inputs, update_manifest
 from pipeline.io.products import ACTUAL, TrajectoryDB, history_mask, open_trajectories, skipped_days
@@ -287,13 +289,45 @@ def summary_text(cfg, ds: xr.Dataset) -> str:
     return "\n".join(lines)
 
 
+def per_hour_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Dataset:
+    """error_stats.nc of a launch window: the per-day errors of every launch, and every
+    statistic fitted per launch hour on that hour's history days (dim launch_hour_utc); the
+    attributes (centre) from all hours pooled."""
+    pooled = error_stats_dataset(cfg, db, e_east, e_north, hist)
+    hour = launch_hour(db.day)
+    per_hour = []
+    for h in cfg.schedule.window_hours:
+        sel = hour == h
+        if not (hist & sel).any():
+            raise DataError(f"{db.path}: day: no history days at launch hour {h:02d} UTC")
+        sub = dataclasses.replace(
+            db,
+            day=db.day[sel],
+            lat_deg=db.lat_deg[sel],
+            lon_deg=db.lon_deg[sel],
+            t_h_s=db.t_h_s[sel],
+        )
+        ds_h = error_stats_dataset(cfg, sub, e_east[sel], e_north[sel], hist[sel])
+        per_hour.append(ds_h.drop_dims("day"))
+    hourly = xr.concat(per_hour, dim="launch_hour_utc", data_vars="all", coords="minimal")
+    hourly = hourly.assign_coords(
+        launch_hour_utc=("launch_hour_utc", np.array(cfg.schedule.window_hours), {"units": "h"})
+    )
+    return xr.merge([pooled[["e_east", "e_north", "is_history"]], hourly]).assign_attrs(
+        pooled.attrs
+    )
+
+
 def run(cfg, rep, **options) -> list[Path]:
     """Fit the velocity-error statistics; write OUT/error_stats.nc and update the manifest."""
     t0 = time.monotonic()
     db = open_trajectories(cfg)
     hist = history_mask(cfg, db)
     e_east, e_north = compute_errors(db)
-    ds = error_stats_dataset(cfg, db, e_east, e_north, hist)
+    if cfg.schedule.windowed:
+        ds = per_hour_dataset(cfg, db, e_east, e_north, hist)
+    else:
+        ds = error_stats_dataset(cfg, db, e_east, e_north, hist)
     out = write_netcdf_atomic(ds, cfg.out_dir / ERROR_STATS_NAME)
     rep.wrote(out)
     update_manifest(
@@ -304,5 +338,11 @@ def run(cfg, rep, **options) -> list[Path]:
         skipped=skipped_days(cfg, db),
         extra={"history_days": int(hist.sum()), "synthetic": db.synthetic},
     )
-    rep.result(summary_text(cfg, ds))
+    if cfg.schedule.windowed:
+        for h in ds["launch_hour_utc"].values:
+            rep.result(
+                f"launch hour {int(h):02d} UTC\n" + summary_text(cfg, ds.sel(launch_hour_utc=h))
+            )
+    else:
+        rep.result(summary_text(cfg, ds))
     return [out]

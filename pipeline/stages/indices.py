@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline.days import launch_hour
 from pipeline.errors import DataError
 from pipeline.io.atomic import write_csv_atomic
 from pipeline.io.manifest import describe_inputs, update_manifest
@@ -168,6 +169,25 @@ def summary_text(
     return "\n".join(lines)
 
 
+def per_hour_tables(cfg, db: TrajectoryDB, hist: np.ndarray) -> tuple[pd.DataFrame, ...]:
+    """indices.csv and thresholds.csv of a launch window: the tables of each launch hour's
+    history days, a first column launch_hour_utc."""
+    hour = launch_hour(db.day)
+    tables: tuple[list, list] = ([], [])
+    for h in cfg.schedule.window_hours:
+        sources, res, unknown = compute_indices(cfg, db, hist & (hour == h))
+        for out, table in zip(
+            tables,
+            (
+                indices_table(sources, res, unknown, db.synthetic),
+                thresholds_table(sources, res, db.synthetic),
+            ),
+            strict=True,
+        ):
+            out.append(table.assign(launch_hour_utc=h)[["launch_hour_utc", *table.columns]])
+    return tuple(pd.concat(t, ignore_index=True) for t in tables)
+
+
 def run(cfg, rep, **options) -> list[Path]:
     """Tag successes on history days; write OUT/indices.csv and OUT/thresholds.csv."""
     t0 = time.monotonic()
@@ -176,13 +196,14 @@ def run(cfg, rep, **options) -> list[Path]:
     if not db.predicted:
         raise DataError(f'{db.path}: source: no prediction sources besides "{ACTUAL}"')
     sources, res, unknown = compute_indices(cfg, db, hist)
+    if cfg.schedule.windowed:
+        indices, thresholds = per_hour_tables(cfg, db, hist)
+    else:
+        indices = indices_table(sources, res, unknown, db.synthetic)
+        thresholds = thresholds_table(sources, res, db.synthetic)
     written = [
-        write_csv_atomic(
-            indices_table(sources, res, unknown, db.synthetic), cfg.out_dir / INDICES_NAME
-        ),
-        write_csv_atomic(
-            thresholds_table(sources, res, db.synthetic), cfg.out_dir / THRESHOLDS_NAME
-        ),
+        write_csv_atomic(indices, cfg.out_dir / INDICES_NAME),
+        write_csv_atomic(thresholds, cfg.out_dir / THRESHOLDS_NAME),
     ]
     for path in written:
         rep.wrote(path)

@@ -23,12 +23,12 @@ import pandas as pd
 import xarray as xr
 
 from pipeline.balloon.gas import DM_LOWER_NOTE
-from pipeline.days import altitude_grid, campaign_days, history_days
+from pipeline.days import altitude_grid, campaign_days, history_days, launch_hour
 from pipeline.errors import DataError, InputError
 from pipeline.io import products
 from pipeline.io.atomic import write_csv_atomic, write_netcdf_atomic
 from pipeline.io.manifest import update_manifest
-from pipeline.optimization.blocks import optimize_day_sets
+from pipeline.optimization.blocks import merge_blocks, optimize_day_sets
 from pipeline.optimization.plan import lead_stats, make_plan
 from pipeline.optimization.tables import decision_rows, optimize_dataset
 from pipeline.outputs import (
@@ -110,30 +110,64 @@ def _select_days(cfg, day) -> tuple[np.ndarray, np.ndarray]:
     return pick, pick[:0]
 
 
+def hour_days(days: np.ndarray, hour: int | None) -> np.ndarray:
+    """The launches of ``days`` at ``hour`` UTC (all of them for None: no window)."""
+    return days if hour is None else days[launch_hour(days) == hour]
+
+
+def with_launch_hour(rows: pd.DataFrame, result, hour: int | None, n_leads: int) -> pd.DataFrame:
+    """decisions rows of a launch window: launch_hour_utc after day, and run_lead_h (launch
+    minus the run's init: the lead of the update at this hour) last; unchanged for None."""
+    if hour is None:
+        return rows
+    launch_s = np.repeat(result.days.astype("datetime64[s]").astype(np.int64), n_leads)
+    rows = rows.assign(run_lead_h=(launch_s - result.arrays["run_init_s"].reshape(-1)) / 3600.0)
+    rows.insert(1, "launch_hour_utc", hour)
+    return rows
+
+
 def run(cfg, rep, day=None, **_options) -> list[Path]:
-    """Optimise every campaign day (or ``day``) and lead; write decisions.csv, optimize.nc."""
+    """Optimise every campaign day (or ``day``), launch hour of the window and lead; write
+    decisions.csv, optimize.nc (and optimize_history.csv on a full run)."""
     t0 = time.monotonic()
     leads = np.array(sorted(cfg.schedule.forecast_leads_h, reverse=True), dtype=np.int64)
     alt = altitude_grid(cfg.stats, cfg.site.altitude_m)
-    stats = lead_stats(cfg, leads, alt)
-    synthetic = products.is_synthetic(cfg, stats.attrs)
-    centre_reason = str(stats.attrs.get("centre_reason", ""))
-    thresholds = products.read_thresholds(cfg.out_dir / THRESHOLDS_NAME, leads)
-    plan = make_plan(cfg, alt, leads, stats)
-    camp, hist = _select_days(cfg, day)
+    camp_all, hist_all = _select_days(cfg, day)
     out = cfg.out_dir
     old = products.read_decisions_record(out / DECISIONS_NAME) if day is not None else None
-    campaign, history = optimize_day_sets(
-        cfg, rep, plan, [camp, hist], issued_f_opt(old, camp, leads)
-    )
+    hours = cfg.schedule.window_hours if cfg.schedule.windowed else (None,)
+    parts = []
+    for hour in hours:
+        stats = lead_stats(cfg, leads, alt, launch_hour=hour)
+        thresholds = products.read_thresholds(out / THRESHOLDS_NAME, leads, launch_hour=hour)
+        plan = make_plan(cfg, alt, leads, stats)
+        camp = hour_days(camp_all, hour)
+        campaign, history = optimize_day_sets(
+            cfg, rep, plan, [camp, hour_days(hist_all, hour)], issued_f_opt(old, camp, leads)
+        )
+        rows = decision_rows(cfg, campaign, thresholds, leads)
+        rows = with_launch_hour(rows, campaign, hour, leads.size)
+        h_rows = None
+        if history.days.size:
+            h_rows = decision_rows(cfg, history, thresholds, leads)[list(HISTORY_COLUMNS)]
+            if hour is not None:
+                h_rows.insert(1, "launch_hour_utc", hour)
+        parts.append((stats, plan, campaign, history, rows, h_rows))
+    stats, plan = parts[0][0], parts[0][1]
+    synthetic = products.is_synthetic(cfg, stats.attrs)
+    centre_reason = str(stats.attrs.get("centre_reason", ""))
+    campaign = merge_blocks([p[2] for p in parts])
+    history = merge_blocks([p[3] for p in parts])
     skipped = {**campaign.skipped, **history.skipped}
     if not campaign.days.size:
         raise DataError(
             f"{cfg.resolve(cfg.data.forecast)}: no campaign day could be optimised "
             f"({'; '.join(f'{k}: {v}' for k, v in list(campaign.skipped.items())[:3])})"
         )
-    rows = decision_rows(cfg, campaign, thresholds, leads)
-    ds = optimize_dataset(cfg, plan, campaign, synthetic)
+    rows = pd.concat([p[4] for p in parts], ignore_index=True)
+    rows = rows.sort_values(["day", "lead_h"], ascending=[True, False], kind="stable")
+    rows = rows.reset_index(drop=True)
+    ds = optimize_dataset(cfg, plan, campaign, synthetic).sortby("day")
     ds.attrs.update({"centre": cfg.stats.centre, "centre_reason": centre_reason})
     if day is not None:
         rows = _merge_csv(old, rows)
@@ -143,8 +177,9 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
         write_netcdf_atomic(ds, out / OPTIMIZE_NAME),
     ]
     if history.days.size:
-        h_rows = decision_rows(cfg, history, thresholds, leads)[list(HISTORY_COLUMNS)]
-        written.append(write_csv_atomic(h_rows, out / HISTORY_NAME))
+        h_rows = pd.concat([p[5] for p in parts if p[5] is not None], ignore_index=True)
+        h_rows = h_rows.sort_values(["day", "lead_h"], ascending=[True, False], kind="stable")
+        written.append(write_csv_atomic(h_rows.reset_index(drop=True), out / HISTORY_NAME))
     for path in written:
         rep.wrote(path)
     for d, why in skipped.items():
