@@ -14,7 +14,7 @@ import xarray as xr
 from pipeline.config import load_config
 from pipeline.constants import R_EARTH_M
 from pipeline.io.products import read_decisions, read_error_stats
-from pipeline.recording.day import ellipse_rings
+from pipeline.recording.day.flight import ellipse_rings
 from pipeline.report import Reporter
 from pipeline.stages import fit_stats, record
 from pipeline.stages import verify_sounding as vs

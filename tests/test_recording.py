@@ -34,13 +34,10 @@ from pipeline.recording.campaign import (
     write_campaign_recording,
 )
 from pipeline.recording.common import recording_content
-from pipeline.recording.day import (
-    decision_text,
-    ellipse_rings,
-    map_frame,
-    p_hat_frame,
-    write_day_recording,
-)
+from pipeline.recording.day import write_day_recording
+from pipeline.recording.day.flight import ellipse_rings, map_frame
+from pipeline.recording.day.plots import p_hat_frame
+from pipeline.recording.day.table import decision_text
 from pipeline.recording.geomap import TEXT_PX, TILE_PX, fit_map, text_strokes
 from pipeline.recording.hotair import eye_controls
 from pipeline.recording.plot2d import nice_ticks

@@ -23,7 +23,7 @@ import rerun.blueprint as rrb
 
 from pipeline.io.products import outcome_value
 from pipeline.recording.common import new_recording, save_recording, send_series
-from pipeline.recording.day import NO_DATA_COLOR, lead_colors
+from pipeline.recording.day.data import NO_DATA_COLOR, lead_colors
 
 DAY_TIMELINE = "day"
 DECISIONS = ("confirm", "board", "stop", "no-data")

@@ -34,7 +34,8 @@ from pipeline.outputs import (
     lead_source,
 )
 from pipeline.recording.campaign import CampaignData, write_campaign_recording
-from pipeline.recording.day import DayData, write_day_recording
+from pipeline.recording.day import write_day_recording
+from pipeline.recording.day.data import DayData
 from pipeline.stats.error_stats import VelocityErrorStats
 
 
