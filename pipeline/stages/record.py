@@ -35,7 +35,7 @@ from pipeline.outputs import (
 )
 from pipeline.recording.campaign import CampaignData, write_campaign_recording
 from pipeline.recording.day import write_day_recording
-from pipeline.recording.day.data import DayData
+from pipeline.recording.day.data import DayData, WindowTable
 from pipeline.stats.error_stats import VelocityErrorStats
 
 
@@ -53,12 +53,46 @@ def utc_times(rows: pd.DataFrame, column: str) -> np.ndarray:
     return times.to_numpy(dtype="datetime64[ns]")
 
 
+def window_table(rows: pd.DataFrame) -> WindowTable:
+    """The launch window of one date's decisions rows (column launch_hour_utc): decisions and
+    P_opt per (hour, update), the acted-on update per hour and the best hour."""
+    hours = np.array(sorted(rows["launch_hour_utc"].unique()), dtype=np.int64)
+    leads = np.array(sorted(rows["lead_h"].unique(), reverse=True), dtype=np.int64)
+    hi = np.searchsorted(hours, rows["launch_hour_utc"].to_numpy(dtype=np.int64))
+    li = np.searchsorted(-leads, -rows["lead_h"].to_numpy(dtype=np.int64))
+    decision = np.full((hours.size, leads.size), "", dtype=object)
+    p_opt = np.full((hours.size, leads.size), np.nan)
+    decision[hi, li] = rows["decision"].to_numpy(dtype=str)
+    p_opt[hi, li] = rows["p_opt"].to_numpy(dtype=float)
+    acted = last_usable(rows)
+    acting = np.full(hours.size, -1)
+    acting[np.searchsorted(hours, acted["launch_hour_utc"].to_numpy(dtype=np.int64))] = (
+        np.searchsorted(-leads, -acted["lead_h"].to_numpy(dtype=np.int64))
+    )
+    acted_p = np.where(acting >= 0, p_opt[np.arange(hours.size), acting], p_opt[:, -1])
+    best = int(np.nanargmax(acted_p)) if np.isfinite(acted_p).any() else 0
+    return WindowTable(hours, leads, decision.astype(str), p_opt, acting, best)
+
+
 def day_data(
-    cfg, day: dt.date, decisions: pd.DataFrame, opt: xr.Dataset, stats: VelocityErrorStats
+    cfg,
+    day: dt.date,
+    decisions: pd.DataFrame,
+    opt: xr.Dataset,
+    stats: VelocityErrorStats,
+    window: WindowTable | None = None,
 ) -> DayData:
-    """Gather what the recording of ``day`` shows from the stage outputs."""
+    """Gather what the recording of ``day`` shows from the stage outputs (with a launch
+    ``window``, the launch of its best hour)."""
     rows = decisions[decisions["date"] == day]
-    match = opt["day"].dt.floor("D") == np.datetime64(day, "ns")
+    if window is not None:
+        rows = rows[rows["launch_hour_utc"] == window.hours[window.best]]
+    launch = np.datetime64(rows["day"].iloc[0], "ns")
+    match = (
+        opt["day"] == launch
+        if window is not None
+        else opt["day"].dt.floor("D") == np.datetime64(day, "ns")
+    )
     leads = rows["lead_h"].to_numpy()
     if not match.any() or not np.isin(leads, opt["lead_h"].values).all():
         raise DataError(
@@ -121,6 +155,7 @@ def day_data(
         mean_north_m_s=st.mean_north,
         bias_corrected=st.bias_corrected,
         synthetic=products.is_synthetic(cfg, opt, stats.attrs),
+        window=window,
         **col,
     )
 
@@ -179,14 +214,23 @@ def run(cfg, rep, day: dt.date | None = None) -> list[Path]:
             )
         dates = [day]
     written = []
-    stats = products.read_error_stats(
-        out / ERROR_STATS_NAME, lead_sources(decisions), centre=cfg.stats.centre
-    )
+    hours = cfg.schedule.window_hours if cfg.schedule.windowed else (None,)
+    hour_stats = {
+        h: products.read_error_stats(
+            out / ERROR_STATS_NAME, lead_sources(decisions), centre=cfg.stats.centre, launch_hour=h
+        )
+        for h in hours
+    }
+    stats = hour_stats[hours[0]]
     with products.open_optimize(out / OPTIMIZE_NAME) as opt:
         for d in rep.progress(dates, label="record"):
-            path = write_day_recording(
-                day_data(cfg, d, decisions, opt, stats), day_recording_path(out, d)
-            )
+            if cfg.schedule.windowed:
+                window = window_table(decisions[decisions["date"] == d])
+                best = int(window.hours[window.best])
+                data = day_data(cfg, d, decisions, opt, hour_stats[best], window)
+            else:
+                data = day_data(cfg, d, decisions, opt, stats)
+            path = write_day_recording(data, day_recording_path(out, d))
             rep.detail(f"wrote {path}")
             written.append(path)
         synthetic = products.is_synthetic(cfg, opt, stats.attrs)

@@ -30,17 +30,28 @@ from pipeline.recording.day.plots import log_p_hat, log_profiles, p_hat_frame, p
 from pipeline.recording.day.table import log_summary, table_share
 
 
+def decision_views(data: DayData, day: str, tag: str):
+    """The decision table, or with a launch window the window first and the best hour's
+    decisions in a second tab."""
+    decisions = rrb.TextDocumentView(origin="summary", name=f"Decisions {day}{tag}")
+    if data.window is None:
+        return decisions
+    return rrb.Tabs(rrb.TextDocumentView(origin="window", name=f"Window {day}{tag}"), decisions)
+
+
 def day_blueprint(data: DayData) -> rrb.Blueprint:
     """Table over map (3-D in a second tab) on the left; P_hat over the profiles on the right;
     side panels collapsed and no time panel (everything in a day's recording is static)."""
     tag = " - SYNTHETIC" if data.synthetic else ""
     day = str(data.day.astype("datetime64[D]"))
+    if data.window is not None:
+        day = str(data.day.astype("datetime64[h]")).replace("T", " ") + " UTC"
     zoom = map_frame(data, ellipse_rings(data)[0]).zoom
     p_good, std = profile_frames(data)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.TextDocumentView(origin="summary", name=f"Decisions {day}{tag}"),
+                decision_views(data, day, tag),
                 rrb.Tabs(
                     rrb.MapView(origin="map", name=f"Map {day}{tag}", zoom=zoom),
                     rrb.Spatial3DView(origin="space", name=f"3-D east/north/up km{tag}"),

@@ -25,6 +25,20 @@ PLOT_HEIGHT = 50.0
 
 
 @dataclass(frozen=True)
+class WindowTable:
+    """The launch window of a day: per hour (H,) and forecast update (L,) the decision and
+    P_opt, the update the board acts on per hour (-1: none usable in time) and the best hour
+    (the one whose acted-on P_opt is highest), whose flight the recording shows."""
+
+    hours: np.ndarray
+    leads_h: np.ndarray
+    decision: np.ndarray
+    p_opt: np.ndarray
+    acting: np.ndarray
+    best: int
+
+
+@dataclass(frozen=True)
 class DayData:
     """Everything one day's recording shows; arrays indexed by lead (L), altitude (A), lift (F).
 
@@ -92,6 +106,9 @@ class DayData:
     run_init: np.ndarray | None = None
     issued_at: np.ndarray | None = None
     decision_due: np.datetime64 | None = None
+    window: WindowTable | None = None
+    """The day's launch window when ``[schedule] launch_hours_utc`` is given; the rest of
+    the data are those of its best hour."""
 
     @property
     def lead_names(self) -> list[str]:

@@ -107,3 +107,44 @@ def log_summary(rec: rr.RecordingStream, data: DayData) -> None:
     rec.log(
         "summary", rr.TextDocument(summary_markdown(data), media_type="text/markdown"), static=True
     )
+    if data.window is not None:
+        rec.log(
+            "window",
+            rr.TextDocument(window_markdown(data), media_type="text/markdown"),
+            static=True,
+        )
+
+
+WINDOW_LETTER = {"confirm": "C", "board": "B", "stop": "S", "no-data": "N"}
+BEST_MARK = "★"
+
+
+def window_markdown(data: DayData) -> str:
+    """The launch window (markdown): one row per hour, one column per forecast update with
+    its decision letter and P_opt (the update the board acts on in bold), the best hour
+    marked; its flight is the one on the map."""
+    w = data.window
+    if w is None:
+        return ""
+    day = str(data.day.astype("datetime64[D]"))
+    names = [f"fc-{int(lead):02d}" for lead in w.leads_h]
+    rows = []
+    for i, hour in enumerate(w.hours):
+        cells = []
+        for j in range(len(names)):
+            text = (
+                f"{WINDOW_LETTER.get(str(w.decision[i, j]), '?')} {_format(w.p_opt[i, j], '.2f')}"
+            )
+            cells.append(f"**{ACTING_MARK} {text}**" if j == w.acting[i] else text)
+        mark = f" **{BEST_MARK} best**" if i == w.best else ""
+        rows.append(f"| {int(hour):02d} UTC{mark} | " + " | ".join(cells) + " |")
+    label = "**SYNTHETIC WORLD** (not real data)" if data.synthetic else "real data"
+    return (
+        f"### Launch window {day}, {data.site_name}\n\n"
+        f"{label}. Per launch hour and forecast update: decision (C confirm, B board, "
+        f"S stop, N no data) and P_opt; {ACTING_MARK} the update the board acts on (the last "
+        f"usable in time); {BEST_MARK} the hour whose acted-on P_opt is highest: its flight "
+        "is on the map and in the Decisions tab.\n\n"
+        "| hour | " + " | ".join(names) + " |\n"
+        "|---|" + "---|" * len(names) + "\n" + "\n".join(rows) + "\n"
+    )
