@@ -17,12 +17,14 @@ from pipeline.io.readers import expand_paths
 DAY_S = 86_400.0
 
 
+def analysis_paths(cfg) -> tuple[Path, ...]:
+    """The analysis files the config's ``[data] analysis`` glob matches (DataError if none)."""
+    return tuple(expand_paths(str(cfg.resolve(cfg.data.analysis))))
+
+
 def input_paths(cfg) -> tuple[tuple[Path, ...], tuple[Path, ...]]:
     """The analysis and forecast files the config's ``[data]`` globs match (DataError if none)."""
-    return (
-        tuple(expand_paths(str(cfg.resolve(cfg.data.analysis)))),
-        tuple(expand_paths(str(cfg.resolve(cfg.data.forecast)))),
-    )
+    return analysis_paths(cfg), tuple(expand_paths(str(cfg.resolve(cfg.data.forecast))))
 
 
 def iso(t_s) -> str:

@@ -18,7 +18,7 @@ import xarray as xr
 
 from pipeline.balloon.ascent import scale_factor
 from pipeline.compute import map_blocks
-from pipeline.coverage import input_paths
+from pipeline.coverage import analysis_paths
 from pipeline.days import altitude_grid, history_days, reference_ascent
 from pipeline.errors import ConfigError, DataError
 from pipeline.io.atomic import write_csv_atomic, write_netcdf_atomic
@@ -132,7 +132,7 @@ def run(cfg, rep, **_options) -> list[Path]:
     t0 = time.monotonic()
     plan = climatology_plan(cfg)
     dates = np.unique(history_days(cfg).astype("datetime64[D]"))
-    a_paths, _ = input_paths(cfg)
+    a_paths = analysis_paths(cfg)
     ana = open_cached("analysis", a_paths)
     check_region(ana, cfg.site.lat, cfg.site.lon, a_paths[0])
     blocks = map_blocks(

@@ -1,0 +1,72 @@
+"""What the launch-window benchmarks share: configs derived from the default, stages timed
+in their own process with their peak memory (ru_maxrss, as bench_build_db measures it)."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_CONFIG = ROOT / "configs" / "default.toml"
+MAX_PEAK_MB = 1024.0
+_MAXRSS_OF_CHILD = (
+    "import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True); "
+    "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+)
+"""Run a command and print its ru_maxrss [KiB] (a child of a fresh process: see
+bench_build_db)."""
+
+
+def derived_config(folder: Path, name: str, keys: dict[str, str], extra: str = "") -> Path:
+    """``folder/name``: configs/default.toml with the ``key = value`` lines of ``keys``
+    replaced (or added under [schedule]), data globs and output resolved under ``folder``."""
+    text = DEFAULT_CONFIG.read_text()
+    keys = {
+        "analysis": f'"{folder / "data" / "analysis_*.nc"}"',
+        "forecast": f'"{folder / "data" / "forecast_*.nc"}"',
+        "dir": f'"{folder / ("out-" + Path(name).stem)}"',
+        **keys,
+    }
+    for key, value in keys.items():
+        text, n = re.subn(rf"^{key} = .*$", f"{key} = {value}", text, count=1, flags=re.M)
+        if n == 0:
+            text = text.replace("[schedule]\n", f"[schedule]\n{key} = {value}\n", 1)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    text += extra
+    if not path.exists() or path.read_text() != text:
+        path.write_text(text)
+    return path
+
+
+def timed_stage(stage: str, config: Path) -> tuple[float, float]:
+    """(wall time [s], peak memory [MB]) of ``balloon-pipeline STAGE --config C`` in a fresh
+    process."""
+    cmd = [sys.executable, "-m", "pipeline", stage, "-q", "--config", str(config)]
+    t0 = time.perf_counter()
+    res = subprocess.run(
+        [sys.executable, "-c", _MAXRSS_OF_CHILD, *cmd],
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return time.perf_counter() - t0, int(res.stdout.split()[-1]) / 1024.0
+
+
+def report(name: str, goal_s: float, stages: list[tuple[str, float, float]], half_s: float):
+    """Print the stage lines, the total against the goal and the ratio against half the work."""
+    total = sum(s for _, s, _ in stages)
+    peak = max(m for _, _, m in stages)
+    for stage, s, mb in stages:
+        print(f"  {stage:<12} {s:7.1f} s  peak {mb:6.0f} MB")
+    print(
+        f"{name}: {total:.1f} s (goal < {goal_s:.0f} s: {'met' if total < goal_s else 'NOT met'}), "
+        f"peak {peak:.0f} MB (goal < {MAX_PEAK_MB:.0f}: "
+        f"{'met' if peak < MAX_PEAK_MB else 'NOT met'}); "
+        f"half the work {half_s:.1f} s, ratio {total / half_s:.2f} (linear: 2.00)"
+    )
