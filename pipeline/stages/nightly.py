@@ -87,11 +87,15 @@ def summary_text(cfg, day: dt.date) -> str:
         f"{'M_gas_opt kg':>14}{'dM_up kg':>10}{'dM_low kg':>10}  {'issued (UTC)':<28}outcome",
     ]
     notes = []
+    windowed = "launch_hour_utc" in rows
+    if windowed:  # the whole window of the day: one block of updates per launch hour
+        lines[1] = "    " + lines[1]
     for r in rows.itertuples():
+        hour = f"{int(r.launch_hour_utc):02d}h " if windowed else ""
         usable = "" if str(r.usable).lower() == "true" else " (late)"
         optimum = np.nan if r.decision == NO_DATA else 1.0  # no-data: a fallback, no optimum
         lines.append(
-            f"  fc-{int(r.lead_h):02d}  {r.decision:<9}{_number(r.f_opt * optimum, 8, 4)}"
+            f"  {hour}fc-{int(r.lead_h):02d}  {r.decision:<9}{_number(r.f_opt * optimum, 8, 4)}"
             f"{_number(r.p_opt, 7, 3)}{r.threshold:>8.3f}"
             f"{_number(r.m_gas_opt_kg * optimum, 14, 1)}{_number(r.dm_upper_kg, 10, 1)}"
             f"{_number(r.dm_lower_kg, 10, 1)}  {r.issued_at + usable:<28}{r.actual_success}"

@@ -1,0 +1,81 @@
+"""`python -m benchmarks.measure_pooling CONFIG`: do error statistics pooled over neighbouring
+launch hours (H-1, H, H+1 of the window) score better out of sample than per-hour ones?
+
+CONFIG has a launch window and a finished `run` in its output folder. The per-hour run is
+that folder; the pooled one is a copy whose error_stats.nc is refitted per hour on the
+history days of the hour and its neighbours, then `optimize` runs again. Printed: the
+Brier score of P_opt against the actual outcome on the campaign (out of sample: the
+statistics are fitted on the history), per launch hour and over the window, for both.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from pipeline.config import load_config
+from pipeline.days import launch_hour
+from pipeline.io.atomic import write_netcdf_atomic
+from pipeline.io.products import history_mask, open_trajectories, outcome_value
+from pipeline.outputs import DECISIONS_NAME, ERROR_STATS_NAME
+from pipeline.report import Reporter
+from pipeline.stages import fit_stats, optimize
+
+
+def pooled_stats(cfg, neighbours: int = 1) -> xr.Dataset:
+    """error_stats.nc with each hour's statistics fitted on the hours within ``neighbours``."""
+    db = open_trajectories(cfg)
+    hist = history_mask(cfg, db)
+    e_east, e_north = fit_stats.compute_errors(db)
+    hour = launch_hour(db.day)
+    per_hour = []
+    for h in cfg.schedule.window_hours:
+        sel = np.abs(hour - h) <= neighbours
+        sub = dataclasses.replace(
+            db,
+            day=db.day[sel],
+            lat_deg=db.lat_deg[sel],
+            lon_deg=db.lon_deg[sel],
+            t_h_s=db.t_h_s[sel],
+        )
+        ds = fit_stats.error_stats_dataset(cfg, sub, e_east[sel], e_north[sel], hist[sel])
+        per_hour.append(ds.drop_dims("day"))
+    hourly = xr.concat(per_hour, dim="launch_hour_utc", data_vars="all", coords="minimal")
+    return hourly.assign_coords(launch_hour_utc=np.array(cfg.schedule.window_hours))
+
+
+def brier_by_hour(decisions: Path) -> pd.Series:
+    """Brier score of p_opt against the actual outcome per launch hour and over all rows."""
+    df = pd.read_csv(decisions)
+    y = outcome_value(df["actual_success"])
+    ok = np.isfinite(y) & np.isfinite(df["p_opt"])
+    sq = (df["p_opt"] - y) ** 2
+    out = sq[ok].groupby(df["launch_hour_utc"][ok]).mean()
+    out.loc["all"] = sq[ok].mean()
+    return out
+
+
+def main(config: str) -> None:
+    cfg = load_config(config)
+    per_hour = brier_by_hour(cfg.out_dir / DECISIONS_NAME)
+    with tempfile.TemporaryDirectory() as tmp:
+        shutil.copytree(cfg.out_dir, tmp, dirs_exist_ok=True)
+        pooled_cfg = cfg.with_out(tmp)
+        write_netcdf_atomic(pooled_stats(pooled_cfg), Path(tmp) / ERROR_STATS_NAME)
+        optimize.run(pooled_cfg, Reporter(-1))
+        pooled = brier_by_hour(Path(tmp) / DECISIONS_NAME)
+    table = pd.DataFrame({"per_hour": per_hour, "pooled_h-1..h+1": pooled})
+    table["pooled - per_hour"] = table.iloc[:, 1] - table.iloc[:, 0]
+    print("campaign Brier score of P_opt (out of sample), per launch hour UTC")
+    print(table.to_string(float_format=lambda v: f"{v:.4f}"))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
