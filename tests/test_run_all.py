@@ -29,6 +29,7 @@ def test_steps_in_design_order():
         "optimize",
         "decide",
         "record",
+        "climatology",
     ]
 
 
@@ -74,7 +75,10 @@ def test_run_on_the_tiny_world(tmp_path):
     decisions = pd.read_csv(out / "decisions.csv", parse_dates=["day"])
     days = sorted(set(decisions["day"].dt.date))
     recordings = sorted((out / "recordings").glob("*.rrd"))
-    assert [p.name for p in recordings] == sorted([f"{d}.rrd" for d in days] + ["campaign.rrd"])
+    assert [p.name for p in recordings] == sorted(
+        [f"{d}.rrd" for d in days] + ["campaign.rrd", "climatology.rrd"]
+    )
+    assert (out / "climatology.csv").exists() and (out / "climatology.nc").exists()
     camp = RrdReader(out / "recordings" / "campaign.rrd")
     leads = sorted(decisions["lead_h"].unique(), reverse=True)
     for lead in leads:
