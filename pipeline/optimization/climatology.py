@@ -133,7 +133,7 @@ def best_free_lift(outcome: np.ndarray, free_lift: np.ndarray) -> np.ndarray:
     """Per launch (..., F) -> (...): the median of the free lifts that succeed, NaN if none."""
     lifts = np.where(outcome == 1.0, np.asarray(free_lift, dtype=float), np.nan)
     with np.errstate(all="ignore"):
-        ok = np.isfinite(lifts).any(axis=-1)
+        ok = np.asarray(np.isfinite(lifts).any(axis=-1))
         return np.where(ok, np.nanmedian(np.where(ok[..., None], lifts, 0.0), axis=-1), np.nan)
 
 

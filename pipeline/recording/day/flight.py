@@ -63,8 +63,8 @@ def map_view_px(data: DayData) -> tuple[float, float]:
 
 def map_frame(data: DayData, rings) -> MapFrame:
     """The map's opening frame: base, zones, every trajectory and ellipse, padded."""
-    lat = [data.site_lat_deg, data.lat_pred_deg.ravel(), data.lat_actual_deg]
-    lon = [data.site_lon_deg, data.lon_pred_deg.ravel(), data.lon_actual_deg]
+    lat: list = [data.site_lat_deg, data.lat_pred_deg.ravel(), data.lat_actual_deg]
+    lon: list = [data.site_lon_deg, data.lon_pred_deg.ravel(), data.lon_actual_deg]
     for z in data.zones:
         lat += [z[0], z[1]]
         lon += [z[2], z[3]]
@@ -200,11 +200,12 @@ def ellipse_rings(data: DayData):
     alt_m = data.altitude_m[idx]
     std_e = np.stack([np.interp(alt_m, data.stats_altitude_m, s) for s in data.std_east_m_s])
     std_n = np.stack([np.interp(alt_m, data.stats_altitude_m, s) for s in data.std_north_m_s])
-    means = {}
+    means: dict = {}
     if data.bias_corrected:  # the centre of P_good and f_opt ([stats] centre)
         means = {
             f"mean_{c}_m_s": np.stack([np.interp(alt_m, data.stats_altitude_m, m) for m in ms])
             for c, ms in (("east", data.mean_east_m_s), ("north", data.mean_north_m_s))
+            if ms is not None
         }
     ell = dispersion_ellipse(
         data.lat_pred_deg[:, idx],

@@ -101,10 +101,11 @@ def profile_frames(data: DayData) -> tuple[PlotFrame, PlotFrame]:
     the ground to the top of the altitude grids [km]."""
     top_km = float(max(data.altitude_m[-1], data.stats_altitude_m[-1])) / 1e3
     std_max = np.nanmax([np.nanmax(data.std_east_m_s), np.nanmax(data.std_north_m_s)])
-    return tuple(
+    p_good, std = (
         PlotFrame((0.0, x_max), (0.0, top_km), 0.8 * PLOT_HEIGHT, PLOT_HEIGHT, 20.0)
         for x_max in (1.0, float(np.ceil(max(std_max, 1e-3))))
     )
+    return p_good, std
 
 
 def _zone_lines(frame: PlotFrame, data: DayData) -> list[np.ndarray]:
