@@ -71,12 +71,12 @@ def write_history(cfg) -> None:
 def main() -> None:
     full, half = config(WINTERS), config(WINTERS // 2)
     write_history(load_config(full))
-    half_s = timed_stage("climatology", half)[0]
+    halves = [("climatology", *timed_stage("climatology", half))]
     report(
         "climatology_24h_18_winters",
         GOAL_S,
         [("climatology", *timed_stage("climatology", full))],
-        half_s,
+        halves,
     )
 
 

@@ -25,8 +25,8 @@ def main() -> None:
         {"launch_hours_utc": str(list(range(0, 24, 2))), "synthetic": "false"},
     )
     ensure_world(load_config(full), Reporter(-1))
-    half_s = sum(timed_stage(s, half)[0] for s in STAGES)
-    report("window_24h_default", GOAL_S, [(s, *timed_stage(s, full)) for s in STAGES], half_s)
+    halves = [(s, *timed_stage(s, half)) for s in STAGES]
+    report("window_24h_default", GOAL_S, [(s, *timed_stage(s, full)) for s in STAGES], halves)
 
 
 if __name__ == "__main__":

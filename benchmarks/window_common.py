@@ -15,10 +15,11 @@ DEFAULT_CONFIG = ROOT / "configs" / "default.toml"
 MAX_PEAK_MB = 1024.0
 _MAXRSS_OF_CHILD = (
     "import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True); "
-    "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+    "u = resource.getrusage(resource.RUSAGE_CHILDREN); "
+    "print(u.ru_utime + u.ru_stime, u.ru_maxrss)"
 )
-"""Run a command and print its ru_maxrss [KiB] (a child of a fresh process: see
-bench_build_db)."""
+"""Run a command and print its CPU time [s] and ru_maxrss [KiB] (a child of a fresh
+process: see bench_build_db)."""
 
 
 def derived_config(folder: Path, name: str, keys: dict[str, str], extra: str = "") -> Path:
@@ -43,9 +44,9 @@ def derived_config(folder: Path, name: str, keys: dict[str, str], extra: str = "
     return path
 
 
-def timed_stage(stage: str, config: Path) -> tuple[float, float]:
-    """(wall time [s], peak memory [MB]) of ``balloon-pipeline STAGE --config C`` in a fresh
-    process."""
+def timed_stage(stage: str, config: Path) -> tuple[float, float, float]:
+    """(wall time [s], CPU time [s], peak memory [MB]) of ``balloon-pipeline STAGE --config
+    C`` in a fresh process (the CPU time tells the work apart from other jobs' load)."""
     cmd = [sys.executable, "-m", "pipeline", stage, "-q", "--config", str(config)]
     t0 = time.perf_counter()
     res = subprocess.run(
@@ -55,18 +56,22 @@ def timed_stage(stage: str, config: Path) -> tuple[float, float]:
         text=True,
         check=True,
     )
-    return time.perf_counter() - t0, int(res.stdout.split()[-1]) / 1024.0
+    cpu_s, rss_kib = res.stdout.split()[-2:]
+    return time.perf_counter() - t0, float(cpu_s), int(rss_kib) / 1024.0
 
 
-def report(name: str, goal_s: float, stages: list[tuple[str, float, float]], half_s: float):
-    """Print the stage lines, the total against the goal and the ratio against half the work."""
-    total = sum(s for _, s, _ in stages)
-    peak = max(m for _, _, m in stages)
-    for stage, s, mb in stages:
-        print(f"  {stage:<12} {s:7.1f} s  peak {mb:6.0f} MB")
+def report(name: str, goal_s: float, stages: list, half: list) -> None:
+    """Print the stage lines (wall, CPU, peak), the total against the goal and the ratios
+    against half the work (wall and CPU)."""
+    total, cpu = (sum(s[i] for s in stages) for i in (1, 2))
+    half_wall, half_cpu = (sum(s[i] for s in half) for i in (1, 2))
+    peak = max(s[3] for s in stages)
+    for stage, wall_s, cpu_s, mb in stages:
+        print(f"  {stage:<12} {wall_s:7.1f} s wall {cpu_s:7.1f} s CPU  peak {mb:6.0f} MB")
     print(
-        f"{name}: {total:.1f} s (goal < {goal_s:.0f} s: {'met' if total < goal_s else 'NOT met'}), "
-        f"peak {peak:.0f} MB (goal < {MAX_PEAK_MB:.0f}: "
-        f"{'met' if peak < MAX_PEAK_MB else 'NOT met'}); "
-        f"half the work {half_s:.1f} s, ratio {total / half_s:.2f} (linear: 2.00)"
+        f"{name}: {total:.1f} s wall, {cpu:.1f} s CPU (goal < {goal_s:.0f} s: "
+        f"{'met' if total < goal_s else 'NOT met'}), peak {peak:.0f} MB (goal < "
+        f"{MAX_PEAK_MB:.0f}: {'met' if peak < MAX_PEAK_MB else 'NOT met'}); half the work "
+        f"{half_wall:.1f} s wall, {half_cpu:.1f} s CPU, ratio {total / half_wall:.2f} wall, "
+        f"{cpu / half_cpu:.2f} CPU (linear: 2.00)"
     )
