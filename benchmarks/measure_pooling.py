@@ -51,30 +51,47 @@ def pooled_stats(cfg, neighbours: int = 1) -> xr.Dataset:
     return hourly.assign_coords(launch_hour_utc=np.array(cfg.schedule.window_hours))
 
 
-def brier_by_hour(decisions: Path) -> pd.Series:
-    """Brier score of p_opt against the actual outcome per launch hour and over all rows."""
+def squared_errors(decisions: Path) -> pd.DataFrame:
+    """(p_opt - outcome)^2 of every campaign row with a known outcome, by day, hour and lead."""
     df = pd.read_csv(decisions)
     y = outcome_value(df["actual_success"])
     ok = np.isfinite(y) & np.isfinite(df["p_opt"])
-    sq = (df["p_opt"] - y) ** 2
-    out = sq[ok].groupby(df["launch_hour_utc"][ok]).mean()
-    out.loc["all"] = sq[ok].mean()
-    return out
+    df = df[ok].assign(sq=(df["p_opt"][ok] - y[ok]) ** 2)
+    return df.set_index(["day", "launch_hour_utc", "lead_h"])["sq"]
+
+
+def compare(per_hour: pd.Series, pooled: pd.Series) -> pd.DataFrame:
+    """Brier scores per hour and over the window, their difference and its standard error
+    from the per-date mean differences (the rows of one date are not independent)."""
+    both = pd.DataFrame({"per_hour": per_hour, "pooled": pooled}).dropna()
+    both["diff"] = both["pooled"] - both["per_hour"]
+    date = both.index.get_level_values("day").str[:10]
+    hour = both.index.get_level_values("launch_hour_utc")
+    rows = {}
+    for key, sel in [*((h, hour == h) for h in sorted(set(hour))), ("all", slice(None))]:
+        part = both[sel]
+        by_date = part["diff"].groupby(date[sel] if key != "all" else date).mean()
+        rows[key] = {
+            "per_hour": part["per_hour"].mean(),
+            "pooled_h-1..h+1": part["pooled"].mean(),
+            "pooled - per_hour": part["diff"].mean(),
+            "se": by_date.std(ddof=1) / np.sqrt(by_date.size),
+            "n": len(part),
+        }
+    return pd.DataFrame(rows).T
 
 
 def main(config: str) -> None:
     cfg = load_config(config)
-    per_hour = brier_by_hour(cfg.out_dir / DECISIONS_NAME)
+    per_hour = squared_errors(cfg.out_dir / DECISIONS_NAME)
     with tempfile.TemporaryDirectory() as tmp:
         shutil.copytree(cfg.out_dir, tmp, dirs_exist_ok=True)
         pooled_cfg = cfg.with_out(tmp)
         write_netcdf_atomic(pooled_stats(pooled_cfg), Path(tmp) / ERROR_STATS_NAME)
         optimize.run(pooled_cfg, Reporter(-1))
-        pooled = brier_by_hour(Path(tmp) / DECISIONS_NAME)
-    table = pd.DataFrame({"per_hour": per_hour, "pooled_h-1..h+1": pooled})
-    table["pooled - per_hour"] = table.iloc[:, 1] - table.iloc[:, 0]
+        pooled = squared_errors(Path(tmp) / DECISIONS_NAME)
     print("campaign Brier score of P_opt (out of sample), per launch hour UTC")
-    print(table.to_string(float_format=lambda v: f"{v:.4f}"))
+    print(compare(per_hour, pooled).to_string(float_format=lambda v: f"{v:.4f}"))
 
 
 if __name__ == "__main__":
