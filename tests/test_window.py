@@ -231,3 +231,27 @@ def test_leads_per_hour_follow_the_usable_rule(window_runs):
     assert at_9["usable"].all()  # issued at 06, due at 06: usable in time
     at_6 = win[(win["launch_hour_utc"] == 6) & (win["lead_h"] == 6)]
     assert (at_6["run_lead_h"] == 6).all() and not at_6["usable"].any()
+
+
+def test_climatology_recording_marks_the_best_hour(tmp_path):
+    from rerun.chunk import RrdReader
+
+    from pipeline.recording.climatology import ClimatologyData, write_climatology_recording
+
+    dates = np.array(["2004-12-01", "2004-12-09", "2005-01-03"], "datetime64[D]")
+    success = np.array([[0.0, 1.0, np.nan], [0.0, 1.0, 1.0], [1.0, 0.0, 1.0]])
+    data = ClimatologyData(
+        "Base",
+        dates,
+        season_start(dates, [12, 1, 2]),
+        np.array([5, 6, 7]),
+        success,
+        np.where(success == 1.0, 0.1, np.nan),
+        (0.06, 0.2),
+        True,
+    )
+    assert data.best_hour_index == 2  # 07 UTC: 2 of 2 known days (one unknown left out)
+    np.testing.assert_allclose(data.rate_by_hour(), [1 / 3, 2 / 3, 1.0])
+    path = write_climatology_recording(data, tmp_path / "c.rrd")
+    entities = {str(c.entity_path) for c in RrdReader(path).stream().to_chunks()}
+    assert {"/heat_map/cells", "/calendar/cells", "/best_free_lift/median"} <= entities

@@ -22,6 +22,9 @@ RATE_COLOR_STOPS = np.array(
     [(72, 35, 116), (59, 82, 139), (33, 145, 140), (94, 201, 98), (253, 231, 37)], dtype=float
 )
 """Colour of a success rate 0, 0.25, 0.5, 0.75, 1 (viridis from 0.1), linear in between."""
+BEST_MARK = "◀"
+SUMMARY_ROWS = 8
+"""Rows of the summary table; more hours go side by side."""
 FRAME_W, FRAME_H = 100.0, 60.0
 """Plot units of every frame (the views' bounds fit them)."""
 
@@ -273,21 +276,30 @@ def summary_markdown(data: ClimatologyData) -> str:
     rate = data.rate_by_hour()
     n = np.isfinite(data.success).sum(axis=0)
     best = data.best_hour_index
+    cells = []
+    for j, h in enumerate(data.hours):
+        f = data.f_best[:, j]
+        fm = f"{100 * np.median(f[np.isfinite(f)]):.1f} %" if np.isfinite(f).any() else "-"
+        hour = f"**{int(h):02d} {BEST_MARK}**" if j == best else f"{int(h):02d}"
+        rate_text = f"{rate[j]:.0%}" if np.isfinite(rate[j]) else "-"
+        cells.append(f"{hour} | {n[j]} | {rate_text} | {fm}")
+    groups = -(-len(cells) // SUMMARY_ROWS)  # hours side by side: nothing to scroll
+    rows = -(-len(cells) // groups)
     lines = [
         f"### Planning climatology, {data.site_name} ({label})",
         "",
         f"{data.dates.size} history days; best hour **{int(data.hours[best]):02d} UTC** "
-        f"({rate[best]:.0%} of days reach the zone with some free lift).",
+        f"({rate[best]:.0%} of days reach the zone with some free lift); best F_L: the "
+        "median over the successful days of the middle of the free lifts that succeed.",
         "",
-        "| hour UTC | days | success | best F_L median |",
-        "|---|---|---|---|",
+        "| " + " | ".join(["hour UTC | days | success | best F_L"] * groups) + " |",
+        "|" + "---|" * (4 * groups),
     ]
-    for j, h in enumerate(data.hours):
-        f = data.f_best[:, j]
-        fm = f"{100 * np.nanmedian(f):.1f} %" if np.isfinite(f).any() else "-"
-        mark = " ◀" if j == best else ""
-        rate_text = f"{rate[j]:.0%}" if np.isfinite(rate[j]) else "-"
-        lines.append(f"| {int(h):02d}{mark} | {n[j]} | {rate_text} | {fm} |")
+    for r in range(rows):
+        row = [
+            cells[g * rows + r] if g * rows + r < len(cells) else " | | | " for g in range(groups)
+        ]
+        lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
 
