@@ -160,6 +160,9 @@ def run(cfg, rep, **_options) -> list[Path]:
     synthetic = outputs_synthetic(cfg)
     table = post_flight_table(df)
     scores, rel = score_tables(samples)
+    summary = summary_text(table, scores, df, synthetic)
+    if cfg.schedule.windowed:
+        table, scores, rel = hourly_tables(cfg.schedule.window_hours, samples)
     written = [
         write_csv_atomic(t.assign(synthetic=int(synthetic)), out / name)
         for t, name in ((table, CAMPAIGN_NAME), (scores, SCORES_NAME), (rel, RELIABILITY_NAME))
@@ -178,5 +181,20 @@ def run(cfg, rep, **_options) -> list[Path]:
     )
     for line in day_lines(df):
         rep.detail(line)
-    rep.result(summary_text(table, scores, df, synthetic))
+    rep.result(summary)
     return written
+
+
+def hourly_tables(hours, samples: dict[str, pd.DataFrame]) -> tuple[pd.DataFrame, ...]:
+    """campaign.csv, scores.csv and reliability.csv of a launch window: the tables of each
+    launch hour, then of the whole window ("all"), a first column launch_hour_utc."""
+    parts: tuple[list, list, list] = ([], [], [])
+    for hour in [*hours, "all"]:
+        pick = {
+            k: v if hour == "all" else v[v["launch_hour_utc"] == hour] for k, v in samples.items()
+        }
+        tables = (post_flight_table(pick["campaign"]), *score_tables(pick))
+        for out, t in zip(parts, tables, strict=True):
+            out.append(t.assign(launch_hour_utc=str(hour))[["launch_hour_utc", *t.columns]])
+    campaign, scores, rel = (pd.concat(p, ignore_index=True) for p in parts)
+    return campaign, scores, rel
