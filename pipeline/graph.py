@@ -69,6 +69,9 @@ RULES: tuple[Rule, ...] = (
     ),
 )
 """The stages of `run` and `nightly`, in the order they run."""
+PLANNING = ("climatology",)
+"""Stages of `run` that `nightly` leaves out: they read only the history, which a new day
+does not change."""
 
 
 def rule(name: str) -> Rule:

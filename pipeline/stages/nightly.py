@@ -23,6 +23,7 @@ from pipeline.atmosphere.wind_field import to_seconds
 from pipeline.coverage import forecast_availability
 from pipeline.days import campaign_days, next_launch_day, slowest_flight_s
 from pipeline.errors import DataError
+from pipeline.graph import PLANNING
 from pipeline.io import atomic
 from pipeline.io.manifest import update_manifest
 from pipeline.io.products import outputs_synthetic, read_decisions
@@ -130,13 +131,15 @@ def run(cfg, rep, day: dt.date | None = None, fetch: bool = False) -> list[Path]
         fetch_usable(cfg, rep, day)
     with output_lock(out, rep, "nightly"):
         remove_temporaries(out, rep)
-        n = len(graph_steps())
+        steps = [s for s in graph_steps(day=day) if s.name not in PLANNING]
+        n = len(steps)
         # the world first: the default day is read from its forecasts
-        timings = run_steps(cfg, rep, graph_steps()[:1], "nightly", total=n)
+        timings = run_steps(cfg, rep, steps[:1], "nightly", total=n)
         if day is None:
             day = latest_forecast_day(cfg)
             rep.info(f"nightly: day {day} (the latest the forecasts cover)")
-        timings |= run_steps(cfg, rep, graph_steps(day=day)[1:], "nightly", first=2, total=n)
+        steps = [s for s in graph_steps(day=day) if s.name not in PLANNING]
+        timings |= run_steps(cfg, rep, steps[1:], "nightly", first=2, total=n)
         update_manifest(
             cfg,
             "nightly",
