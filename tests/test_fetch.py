@@ -22,8 +22,8 @@ from pipeline.cli import main
 from pipeline.config import load_config
 from pipeline.coverage import forecast_inits_s
 from pipeline.errors import ConfigError, DataError
-from pipeline.fetch import command, ecmwf_open, era5, gfs
-from pipeline.fetch.cds import cds_request
+from pipeline.fetch import ecmwf_open, era5, gfs, session
+from pipeline.fetch.cds import cds_requests
 from pipeline.fetch.needs import needs_of
 from pipeline.report import Reporter
 from tests.conftest import ROOT, _toml_value
@@ -326,8 +326,8 @@ def test_cds_request_and_missing_key(tmp_path, monkeypatch, capsys):
             },
         )
     )
-    (req,) = command.plan_all(cfg, needs_of(cfg, dt.date(2025, 2, 1)), ("analysis",))["cds"]
-    body = cds_request(req)
+    (req,) = session.plan_all(cfg, needs_of(cfg, dt.date(2025, 2, 1)), ("analysis",))["cds"]
+    (body,) = cds_requests(req)
     assert body["day"] == ["01"] and body["month"] == ["02"] and body["year"] == ["2025"]
     assert body["time"] == [f"{h:02d}:00" for h in range(0, 9)]  # 06 UTC - 6 h .. end of ascent
     assert body["area"] == [43.93, 5.7, 35.93, 13.7]
@@ -385,7 +385,7 @@ def test_nightly_fetch_then_decisions_for_the_day(archive, tmp_path, capsys):
     cfg = fetch_config(tmp_path, url, root / "arco.zarr", schedule=few)
     day = dt.date(2025, 2, 2)
     now = dt.datetime(2025, 2, 1, 20, tzinfo=dt.UTC)
-    written = command.fetch_usable(load_config(cfg), Reporter(-1), day, now=now)
+    written = session.fetch_usable(load_config(cfg), Reporter(-1), day, now=now)
     inits = sorted(
         xr.open_dataset(p)["init_time"].values[0] for p in written if "forecast" in p.name
     )
@@ -419,12 +419,15 @@ def test_refuses_to_fetch_into_a_synthetic_world(capsys):
 def test_progress_line_counts_bytes_and_time_left(monkeypatch):
     from pipeline.report import ByteProgress
 
-    clock = iter([100.0, 110.0, 200.0, 210.0])
+    clock = iter([100.0, 110.0, 110.0, 200.0, 210.0])
     monkeypatch.setattr("pipeline.report.time.monotonic", lambda: next(clock))
     bar = ByteProgress(Reporter(-1), 40e6, "fetch")
     bar.expect(5_000_000)  # a planned total is not changed by what the answers announce
     bar.add(10_000_000)  # 10 MB in 10 s: 1 MB/s, 30 MB left
     assert bar.line().endswith("10.0/40.0 MB 1.0 MB/s eta   30 s")
+    bar.files(10)
+    bar.file_done()
+    assert bar.line().endswith("eta   30 s, 1/10 files")
     announced = ByteProgress(Reporter(-1), None, "fetch soundings")  # no sizes published
     announced.expect(30_000_000)  # the Content-Length of two answers as they start
     announced.expect(10_000_000)
@@ -477,3 +480,27 @@ def test_cds_delivery_is_cropped_to_the_rules_hours(tmp_path, monkeypatch):
         in xr.open_dataset(tmp_path / "data" / "analysis_era5_20250112.nc").attrs["license"]
     )
     np.testing.assert_allclose(got["u"].values, want["u"].values, atol=2e-3)
+
+
+def test_cds_requests_split_at_a_month_boundary(tmp_path):
+    """A launch at 03 UTC on 1 February with a 6-h sounding lead needs 31 January 21 UTC: two
+    CDS requests (the API's year/month/day lists are a product), on the grid asked for."""
+    cfg = load_config(
+        tiny_config(
+            tmp_path / "c.toml",
+            schedule=DAYS | {"launch_hour_utc": 3},
+            fetch={"analysis": "cds", "forecast": "none", "cds_grid_deg": 0.5},
+            data={
+                "analysis": str(tmp_path / "d/analysis_*.nc"),
+                "forecast": str(tmp_path / "d/forecast_*.nc"),
+                "synthetic": False,
+            },
+        )
+    )
+    (req,) = session.plan_all(cfg, needs_of(cfg, dt.date(2025, 2, 1)), ("analysis",))["cds"]
+    jan, feb = cds_requests(req)
+    assert (jan["month"], jan["day"], jan["time"]) == (["01"], ["31"], ["21:00", "22:00", "23:00"])
+    assert (feb["month"], feb["day"], feb["time"][0]) == (["02"], ["01"], "00:00")
+    assert jan["grid"] == [0.5, 0.5] and feb["area"] == jan["area"]
+    # 17 x 17 points at 0.5 deg instead of 33 x 33
+    assert req.estimated_bytes == len(req.times_s) * len(req.levels_hpa) * 4 * 17 * 17 * 2
