@@ -59,6 +59,36 @@ class Schedule:
     """History days are kept only in these months (the campaign season)."""
     decision_lead_h: float = 3.0
     """The launch decision is due this long before launch (time for inflation). [h]"""
+    launch_hours_utc: tuple[int, ...] = ()
+    """The launch window, hours UTC (DESIGN 4.8); () = ``(launch_hour_utc,)``, one hour."""
+
+    @property
+    def window_hours(self) -> tuple[int, ...]:
+        """The launch hours of the window, ascending. [h UTC]"""
+        return tuple(sorted(self.launch_hours_utc)) or (self.launch_hour_utc,)
+
+    @property
+    def windowed(self) -> bool:
+        """True when ``launch_hours_utc`` is given: the outputs carry a launch hour."""
+        return bool(self.launch_hours_utc)
+
+    def check_window(self, where: str) -> None:
+        """ConfigError unless the window's hours are distinct hours 0..23 that the forecast
+        leads can serve (a run out before the decision is due: a lead > decision_lead_h)."""
+        key = "schedule.launch_hours_utc"
+        hours = list(self.launch_hours_utc)
+        for i, h in enumerate(hours):
+            require(0 <= h <= 23, where, f"{key}[{i}]", "an hour 0..23", h)
+        require(len(set(hours)) == len(hours), where, key, "distinct hours", hours)
+        require(
+            max(self.forecast_leads_h, default=0) > self.decision_lead_h,
+            where,
+            key,
+            f"hours the forecast leads can serve (a lead longer than decision_lead_h = "
+            f"{self.decision_lead_h:g} h, so that a run is out before the decision is due); "
+            f"forecast_leads_h are",
+            list(self.forecast_leads_h),
+        )
 
     def validate(self, where: str) -> None:
         """ConfigError naming the first ``schedule.*`` value out of range or out of order."""
@@ -70,6 +100,7 @@ class Schedule:
             "0..23",
             self.launch_hour_utc,
         )
+        self.check_window(w)
         require(
             self.sounding_lead_h > 0,
             w,
@@ -543,6 +574,20 @@ class Fetch:
 
 
 @dataclass(frozen=True)
+class Climatology:
+    """The planning climatology (`climatology`, DESIGN 4.8)."""
+
+    free_lift_steps: int = 8
+    """Free lifts flown per launch: this many on [free_lift_min, free_lift_max], plus the
+    reference one."""
+
+    def validate(self, where: str) -> None:
+        """ConfigError unless at least two free lifts are flown."""
+        steps = self.free_lift_steps
+        require(steps >= 2, where, "climatology.free_lift_steps", ">= 2", steps)
+
+
+@dataclass(frozen=True)
 class Output:
     dir: str = "out"
 
@@ -578,6 +623,7 @@ class Config:
     compute: Compute = field(default_factory=Compute)
     synthetic: Synthetic = field(default_factory=Synthetic)
     fetch: Fetch = field(default_factory=Fetch)
+    climatology: Climatology = field(default_factory=Climatology)
     path: Path = Path("config.toml")
     """The file it was read from (not a TOML key)."""
     sha256: str = ""
@@ -616,6 +662,7 @@ class Config:
         self.site.validate(w)
         self.schedule.validate(w)
         self.balloon.validate(w, self.site.altitude_m)
+        self.climatology.validate(w)
         self.target.validate(w)
         self.stats.validate(w, self.target)
         self.decision.validate(w)

@@ -14,6 +14,9 @@ from dataclasses import dataclass
 from pipeline.outputs import (
     CAMPAIGN_NAME,
     CAMPAIGN_RECORDING,
+    CLIMATOLOGY_DETAIL_NAME,
+    CLIMATOLOGY_NAME,
+    CLIMATOLOGY_RECORDING,
     DECISION_REPORT_NAME,
     DECISIONS_CV_NAME,
     DECISIONS_NAME,
@@ -84,8 +87,16 @@ RULES: tuple[Rule, ...] = (
             f"{RECORDINGS_DIR}/{VERIFICATION_RECORDING}",
         ),
     ),
+    Rule(
+        "climatology",
+        (DATA,),
+        (CLIMATOLOGY_NAME, CLIMATOLOGY_DETAIL_NAME, f"{RECORDINGS_DIR}/{CLIMATOLOGY_RECORDING}"),
+    ),
 )
 """The stages of `run` and `nightly`, in the order they run."""
+PLANNING = ("climatology",)
+"""Stages of `run` that `nightly` leaves out: they read only the history, which a new day
+does not change."""
 
 
 def rule(name: str) -> Rule:

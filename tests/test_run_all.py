@@ -27,6 +27,7 @@ def test_steps_in_design_order():
         "decide",
         "record",
         "verify-decisions",
+        "climatology",
     ]
 
 
@@ -73,8 +74,9 @@ def test_run_on_the_tiny_world(tmp_path):
     days = sorted(set(decisions["day"].dt.date))
     recordings = sorted((out / "recordings").glob("*.rrd"))
     assert [p.name for p in recordings] == sorted(
-        [f"{d}.rrd" for d in days] + ["campaign.rrd", "verification.rrd"]
+        [f"{d}.rrd" for d in days] + ["campaign.rrd", "climatology.rrd", "verification.rrd"]
     )
+    assert (out / "climatology.csv").exists() and (out / "climatology.nc").exists()
     report = pd.read_csv(out / "verify" / "decision_report.csv")
     assert set(report["sample"]) == {"history_cv", "history_in_sample", "campaign"}
     # the tiny world's history is one winter: nothing to verify out of sample

@@ -22,6 +22,7 @@ import numpy as np
 from pipeline.coverage import forecast_availability
 from pipeline.days import campaign_days, next_launch_day, slowest_flight_s
 from pipeline.errors import DataError
+from pipeline.graph import PLANNING
 from pipeline.io import atomic
 from pipeline.io.manifest import update_manifest
 from pipeline.io.products import outputs_synthetic, read_decisions
@@ -89,11 +90,15 @@ def summary_text(cfg, day: dt.date) -> str:
         f"{'M_gas_opt kg':>14}{'dM_up kg':>10}{'dM_low kg':>10}  {'issued (UTC)':<28}outcome",
     ]
     notes = []
+    windowed = "launch_hour_utc" in rows
+    if windowed:  # the whole window of the day: one block of updates per launch hour
+        lines[1] = "    " + lines[1]
     for r in rows.itertuples():
+        hour = f"{int(r.launch_hour_utc):02d}h " if windowed else ""
         usable = "" if str(r.usable).lower() == "true" else " (late)"
         optimum = np.nan if r.decision == NO_DATA else 1.0  # no-data: a fallback, no optimum
         lines.append(
-            f"  {lead_source(r.lead_h)}  {r.decision:<9}{_number(r.f_opt * optimum, 8, 4)}"
+            f"  {hour}{lead_source(r.lead_h)}  {r.decision:<9}{_number(r.f_opt * optimum, 8, 4)}"
             f"{_number(r.p_opt, 7, 3)}{r.threshold:>8.3f}"
             f"{_number(r.m_gas_opt_kg * optimum, 14, 1)}{_number(r.dm_upper_kg, 10, 1)}"
             f"{_number(r.dm_lower_kg, 10, 1)}  {r.issued_at + usable:<28}{r.actual_success}"
@@ -128,13 +133,15 @@ def run(cfg, rep, day: dt.date | None = None, fetch: bool = False) -> list[Path]
         fetch_usable(cfg, rep, day)
     with output_lock(out, rep, "nightly"):
         remove_temporaries(out, rep)
-        n = len(graph_steps())
+        steps = [s for s in graph_steps(day=day) if s.name not in PLANNING]
+        n = len(steps)
         # the world first: the default day is read from its forecasts
-        timings = run_steps(cfg, rep, graph_steps()[:1], "nightly", total=n)
+        timings = run_steps(cfg, rep, steps[:1], "nightly", total=n)
         if day is None:
             day = latest_forecast_day(cfg)
             rep.info(f"nightly: day {day} (the latest the forecasts cover)")
-        timings |= run_steps(cfg, rep, graph_steps(day=day)[1:], "nightly", first=2, total=n)
+        steps = [s for s in graph_steps(day=day) if s.name not in PLANNING]
+        timings |= run_steps(cfg, rep, steps[1:], "nightly", first=2, total=n)
         update_manifest(
             cfg,
             "nightly",

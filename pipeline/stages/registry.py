@@ -105,6 +105,12 @@ STAGE_LIST: tuple[Stage, ...] = (
         "scores of the decisions in and out of sample, with intervals; report.html",
     ),
     Stage(
+        "climatology",
+        "pipeline.stages.climatology",
+        "success per month and launch hour of the history's actual trajectories",
+        (CONFIG, OUT, SCHEDULER),
+    ),
+    Stage(
         "nightly",
         "pipeline.stages.nightly",
         "bring everything up to date for one day",
