@@ -306,3 +306,16 @@ def verify_recordings(paths, home: Path) -> None:
     rerun_cli("analytics", "disable", home=home)
     done = rerun_cli("rrd", "verify", *map(str, paths), home=home)
     assert done.returncode == 0, done.stderr
+
+
+def assert_same_trajectories(got_out: Path, want_out: Path, shift, atol_deg: float) -> None:
+    """trajectories.nc under ``got_out`` equals the one under ``want_out``: the same six days
+    moved by ``shift`` (timedelta64), lat and lon within ``atol_deg``."""
+    with (
+        xr.open_dataset(got_out / "trajectories.nc") as got,
+        xr.open_dataset(want_out / "trajectories.nc") as want,
+    ):
+        assert got.sizes == want.sizes and got.sizes["day"] == 6
+        np.testing.assert_array_equal(got["day"].values, want["day"].values + shift)
+        for name in ("lat", "lon"):
+            np.testing.assert_allclose(got[name].values, want[name].values, atol=atol_deg, rtol=0)

@@ -25,7 +25,7 @@ from pipeline.fetch import ecmwf_open, era5, gfs, session
 from pipeline.fetch.cds import cds_requests
 from pipeline.fetch.needs import needs_of
 from pipeline.report import Reporter
-from tests.conftest import ROOT, tiny_config
+from tests.conftest import ROOT, assert_same_trajectories, tiny_config
 from tests.fetch_servers import (
     SHIFT,
     serve,
@@ -164,15 +164,8 @@ def test_fetch_gives_the_tiny_worlds_trajectories(archive, tmp_path, capsys):
         tmp_path / "tiny" / "tiny.toml", schedule={k: v.replace(year=2005) for k, v in DAYS.items()}
     )
     build_db.run(load_config(tiny), rep)
-    with (
-        xr.open_dataset(tmp_path / "out" / "trajectories.nc") as got,
-        xr.open_dataset(tmp_path / "tiny" / "out" / "trajectories.nc") as want,
-    ):
-        assert got.sizes == want.sizes and got.sizes["day"] == 6
-        np.testing.assert_array_equal(got["day"].values, want["day"].values + SHIFT)
-        for name in ("lat", "lon"):
-            # 16-bit GRIB packing of the winds (about 1e-3 m/s) over a 1.4-h ascent
-            np.testing.assert_allclose(got[name].values, want[name].values, atol=2e-4, rtol=0)
+    # 16-bit GRIB packing of the winds (about 1e-3 m/s) over a 1.4-h ascent
+    assert_same_trajectories(tmp_path / "out", tmp_path / "tiny" / "out", SHIFT, atol_deg=2e-4)
 
 
 def test_404_is_one_line_and_exit_2(archive, tmp_path, capsys):

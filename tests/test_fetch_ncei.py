@@ -22,7 +22,7 @@ from pipeline.fetch import ncei, ncei_analysis, session
 from pipeline.fetch.download import Downloader, retry_after_s
 from pipeline.fetch.needs import needs_of
 from pipeline.report import Reporter
-from tests.conftest import ROOT, tiny_config
+from tests.conftest import ROOT, assert_same_trajectories, tiny_config
 from tests.fetch_servers import SHIFT, tiny_analysis, tiny_forecast, write_zarr
 from tests.ncss_server import Archive, serve_ncss
 from tests.test_fetch import DAYS, ERA5_LEVELS, fetch_config
@@ -161,14 +161,8 @@ def test_fetched_forecasts_give_the_tiny_worlds_trajectories(thredds, tmp_path, 
         tmp_path / "tiny" / "tiny.toml", schedule={k: v.replace(year=2005) for k, v in DAYS.items()}
     )
     build_db.run(load_config(tiny), rep)
-    with (
-        xr.open_dataset(tmp_path / "out" / "trajectories.nc") as got,
-        xr.open_dataset(tmp_path / "tiny" / "out" / "trajectories.nc") as want,
-    ):
-        assert got.sizes == want.sizes and got.sizes["day"] == 6
-        np.testing.assert_array_equal(got["day"].values, want["day"].values + SHIFT)
-        for name in ("lat", "lon"):  # float32 answers: about 1e-6 deg
-            np.testing.assert_allclose(got[name].values, want[name].values, atol=2e-5, rtol=0)
+    # float32 answers: about 1e-6 deg
+    assert_same_trajectories(tmp_path / "out", tmp_path / "tiny" / "out", SHIFT, atol_deg=2e-5)
 
 
 def test_dry_run_sends_nothing_and_counts_requests(thredds, tmp_path, capsys):

@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import norm
 
+from pipeline.balloon.ascent import flight_duration_s
 from pipeline.coverage import analysis_availability
 from pipeline.io.readers import open_cached
 from pipeline.stats.zones import zone_outcome
@@ -53,7 +54,7 @@ class ClimatologyPlan:
     @property
     def flight_s(self) -> float:
         """The slowest flight to the top of ``altitude_m``. [s]"""
-        return float(np.ceil(np.nanmax(self.t_h_s)))
+        return flight_duration_s(self.t_h_s)
 
 
 @dataclasses.dataclass

@@ -14,6 +14,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from pipeline.outputs import data_label, synthetic_label
 from pipeline.recording.common import new_recording, save_recording
 from pipeline.recording.plot2d import PlotFrame, log_axes, log_legend, nice_ticks
 
@@ -272,7 +273,7 @@ def _calendar(rec, data: ClimatologyData) -> None:
 
 def summary_markdown(data: ClimatologyData) -> str:
     """Success rate and best free lift per hour, as a markdown table."""
-    label = "SYNTHETIC WORLD, not real data" if data.synthetic else "real data"
+    label = data_label(data.synthetic)
     rate = data.rate_by_hour()
     n = np.isfinite(data.success).sum(axis=0)
     best = data.best_hour_index
@@ -305,7 +306,7 @@ def summary_markdown(data: ClimatologyData) -> str:
 
 def climatology_blueprint(data: ClimatologyData) -> rrb.Blueprint:
     """Heat map over the calendar left, best free lift over the summary right."""
-    tag = " - SYNTHETIC" if data.synthetic else ""
+    tag = synthetic_label(data.synthetic)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(

@@ -17,6 +17,7 @@ import pandas as pd
 import rerun as rr
 import rerun.blueprint as rrb
 
+from pipeline.outputs import synthetic_label
 from pipeline.recording.common import new_recording, save_recording
 from pipeline.recording.plot2d import PlotFrame, log_axes, log_curves, log_legend, nice_ticks
 
@@ -59,7 +60,7 @@ def _step(x, y) -> tuple[np.ndarray, np.ndarray]:
 
 def summary_markdown(data: VerificationData) -> str:
     """The pooled scores as a markdown table, and the counts of the decision table."""
-    tag = " (SYNTHETIC world)" if data.synthetic and "synthetic" not in data.site.lower() else ""
+    tag = synthetic_label(data.synthetic and "synthetic" not in data.site.lower())
     lines = [
         f"### Decision verification: {data.site}{tag}",
         "95 % week-block bootstrap intervals, all leads pooled; history_cv: leave one winter out",

@@ -15,6 +15,8 @@ import io
 import numpy as np
 import pandas as pd
 
+from pipeline.outputs import SYNTHETIC_WORLD
+
 SAMPLE_COLOURS = {"history_cv": "#1f77b4", "history_in_sample": "#999999", "campaign": "#d62728"}
 SAMPLE_TITLES = {
     "history_cv": "history, out of sample (leave one winter out)",
@@ -176,7 +178,7 @@ def report_page(
             f"judged is {cv['brier'].iloc[0] - ins['brier'].iloc[0]:+.4f}.</p>"
         )
     warn = (
-        '<p class="synthetic">SYNTHETIC world: these numbers demonstrate the method; they say '
+        f'<p class="synthetic">{SYNTHETIC_WORLD}: these numbers demonstrate the method; they say '
         "nothing about the real atmosphere.</p>"
         if synthetic
         else ""
