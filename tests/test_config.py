@@ -166,7 +166,7 @@ def test_bad_config_is_exit_2_with_one_line(tmp_path, cli):
 def test_shipped_configs_load():
     for path in sorted((ROOT / "configs").glob("*.toml")):
         if path.name == "das2003.toml":
-            continue  # the hot-air planner's own schema (tests/test_hotair*.py)
+            continue  # the hot-air planner's own schema (tests/hotair/test_hotair*.py)
         cfg = load_config(path)
         assert cfg.schedule.history_start < cfg.schedule.campaign_start
         assert isinstance(cfg.schedule.campaign_end, dt.date)

@@ -14,7 +14,7 @@ samples (days) of one axis, NaN-aware and vectorised (no loop over columns):
 
 scipy 1.17 gives the same statistics (``scipy.stats.anderson``, ``kstest``) but only
 interpolated table p-values per sample, or Monte Carlo p-values (``goodness_of_fit``) at
-~1 s per column; the closed forms here agree with the latter (see tests/test_fit_stats.py).
+~1 s per column; the closed forms here agree with the latter (see tests/stages/test_fit_stats.py).
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ import xarray as xr
 
 from pipeline.io.readers import open_analysis, open_forecast
 
-TINY = Path(__file__).resolve().parent.parent / "data_samples" / "tiny"
+TINY = Path(__file__).resolve().parents[2] / "data_samples" / "tiny"
 SHIFT = np.timedelta64(7305, "D")
 """2005-01-01 + 7305 days = 2025-01-01 (20 years with 5 leap days)."""
 PAD = 3

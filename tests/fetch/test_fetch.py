@@ -26,7 +26,7 @@ from pipeline.fetch.cds import cds_requests
 from pipeline.fetch.needs import needs_of
 from pipeline.report import Reporter
 from tests.conftest import ROOT, assert_same_trajectories, tiny_config
-from tests.fetch_servers import (
+from tests.fetch.fetch_servers import (
     SHIFT,
     serve,
     tiny_analysis,
@@ -421,7 +421,7 @@ def test_cds_delivery_is_cropped_to_the_rules_hours(tmp_path, monkeypatch):
 
     from pipeline.io.readers import open_analysis
     from pipeline.io.writers import write_era5_analysis
-    from tests.fetch_servers import on_levels
+    from tests.fetch.fetch_servers import on_levels
 
     day = dt.date(2025, 1, 12)
     an = on_levels(tiny_analysis().sel(time=str(day)), ERA5_LEVELS)  # 00..09 UTC delivered

@@ -11,7 +11,7 @@ from pipeline.io import inspect
 from pipeline.io.writers import write_era5_analysis, write_forecast
 from pipeline.report import Reporter
 from tests.conftest import ROOT, run_main
-from tests.test_writers import canonical_analysis, canonical_forecast
+from tests.io.test_writers import canonical_analysis, canonical_forecast
 
 # the module's fixtures build one world: its tests stay on one xdist worker (make test)
 pytestmark = pytest.mark.xdist_group("inspect")

@@ -1,5 +1,5 @@
 """`fetch` from NCEI's THREDDS NetCDF Subset Service (DESIGN 4.6), against the NCSS server of
-:mod:`tests.ncss_server` on 127.0.0.1: the archive's layout and fallbacks, answers checked
+:mod:`tests.fetch.ncss_server` on 127.0.0.1: the archive's layout and fallbacks, answers checked
 before they become files, holdings checked before a fetch, the files the stages read."""
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ from pipeline.fetch.download import Downloader, retry_after_s
 from pipeline.fetch.needs import needs_of
 from pipeline.report import Reporter
 from tests.conftest import ROOT, assert_same_trajectories, tiny_config
-from tests.fetch_servers import SHIFT, tiny_analysis, tiny_forecast, write_zarr
-from tests.ncss_server import Archive, serve_ncss
-from tests.test_fetch import DAYS, ERA5_LEVELS, fetch_config
+from tests.fetch.fetch_servers import SHIFT, tiny_analysis, tiny_forecast, write_zarr
+from tests.fetch.ncss_server import Archive, serve_ncss
+from tests.fetch.test_fetch import DAYS, ERA5_LEVELS, fetch_config
 
 pytestmark = pytest.mark.usefixtures("quick_backoff")
 

@@ -31,7 +31,7 @@ import xarray as xr
 
 from pipeline.fetch.grib import NETCDF_LOCK
 from pipeline.fetch.ncei import LEVELS_HPA
-from tests.fetch_servers import on_levels, padded
+from tests.fetch.fetch_servers import on_levels, padded
 
 SPLIT = dt.date(2025, 1, 12)
 NAMES = {

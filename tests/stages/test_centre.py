@@ -20,9 +20,9 @@ from pipeline.stages import fit_stats, record
 from pipeline.stages import verify_sounding as vs
 from pipeline.stats.calibration import coverage_error
 from pipeline.stats.velocity import east_radius_m
-from tests.test_fit_stats import offset_world, write_config, write_trajectories
-from tests.test_recording import DAYS, write_outputs
-from tests.test_verify_sounding import _cfg, _drift_sounding, _rep, _write_stats
+from tests.recording.test_recording import DAYS, write_outputs
+from tests.stages.test_fit_stats import offset_world, write_config, write_trajectories
+from tests.verification.test_verify_sounding import _cfg, _drift_sounding, _rep, _write_stats
 
 
 def test_coverage_error_pools_sources_and_altitudes():

@@ -21,9 +21,9 @@ from pipeline.report import Reporter
 from pipeline.stages import verify_sounding as vs
 from pipeline.verification.sounding import predict_track
 from tests.conftest import VERIFY_CSV_COLUMNS
-from tests.test_soundings import ARM_FILE, write_arm
+from tests.io.test_soundings import ARM_FILE, write_arm
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "default.toml"
 K_9973 = np.sqrt(-2.0 * np.log(1.0 - 0.9973))  # 3.4393
 

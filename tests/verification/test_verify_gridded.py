@@ -35,7 +35,7 @@ from pipeline.stages import verify_sounding as vs
 from pipeline.trajectory import integrate_ascents
 from pipeline.verification.sounding import predict_track
 from tests.conftest import TINY_DATA, VERIFY_CSV_COLUMNS, run_main, tiny_config
-from tests.test_soundings import QC_ATTRS
+from tests.io.test_soundings import QC_ATTRS
 
 # the module's world runs build-db, fit-stats and 3 x verify-sounding (~40 s): its tests stay
 # on one xdist worker (make test)

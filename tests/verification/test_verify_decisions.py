@@ -259,7 +259,7 @@ def test_one_winter_leaves_nothing_out_of_sample():
 
 # ----------------------------------------------------------------------------- end to end
 
-TINY = Path(__file__).resolve().parents[1] / "configs" / "tiny.toml"
+TINY = Path(__file__).resolve().parents[2] / "configs" / "tiny.toml"
 
 
 @pytest.fixture(scope="module")

@@ -27,7 +27,7 @@ from tests.conftest import TEST_BALLOON, tiny_config
 # the module's fixtures build one world: its tests stay on one xdist worker (make test)
 pytestmark = pytest.mark.xdist_group("ascent")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SIGMA_HE = 28.9644 / 4.0026
 
 BALLOON = TEST_BALLOON

@@ -27,7 +27,7 @@ from pipeline.errors import ConfigError, InputError
 from pipeline.io.soundings import read_soundings
 from pipeline.report import Reporter
 from tests.conftest import write_config
-from tests.test_soundings import _igra_raw_header, _igra_raw_level
+from tests.io.test_soundings import _igra_raw_header, _igra_raw_level
 
 pytest.importorskip("siphon")
 from pipeline.fetch import soundings as fetch_soundings  # noqa: E402

@@ -352,7 +352,7 @@ def test_concurrent_nightly_waits_or_stops(reference, tmp_path):
 def test_nightly_with_stand_in_stages(tmp_path, monkeypatch):
     """nightly.run under the lock: every step once, D's recording, summary, manifest entry."""
     from pipeline.stages import nightly, record, runner
-    from tests.test_recording import DAYS, write_outputs
+    from tests.recording.test_recording import DAYS, write_outputs
 
     cfg = load_config(write_outputs(tmp_path))
     calls = []
@@ -391,7 +391,7 @@ def test_nightly_with_stand_in_stages(tmp_path, monkeypatch):
 
 def test_nightly_summary_lists_every_lead(tmp_path, capsys):
     from pipeline.stages.nightly import summary_text
-    from tests.test_recording import DAYS, LEADS_H, write_outputs
+    from tests.recording.test_recording import DAYS, LEADS_H, write_outputs
 
     cfg = load_config(write_outputs(tmp_path))
     text = summary_text(cfg, DAYS[0])

@@ -148,7 +148,7 @@ def test_verify_sounding_and_season_take_bufr(tmp_path):
     glob of two such files makes the season summary."""
     from pipeline.constants import R_EARTH_M
     from pipeline.stages import verify_sounding as vs
-    from tests.test_verify_sounding import _cfg, _rep, _write_stats
+    from tests.verification.test_verify_sounding import _cfg, _rep, _write_stats
 
     z = np.arange(100.0, 15_100.0, 250.0)
     t = (z - z[0]) / 5.0

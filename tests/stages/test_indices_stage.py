@@ -17,9 +17,9 @@ from pipeline.errors import InputError
 from pipeline.report import Reporter
 from pipeline.stages import indices
 from tests.conftest import run_main
-from tests.test_fit_stats import write_config, write_trajectories
+from tests.stages.test_fit_stats import write_config, write_trajectories
 
-# the 12-day table of tests/test_stats_indices.py: rows sounding, fc-18, fc-06; then actual
+# the 12-day table of tests/stats/test_stats_indices.py: rows sounding, fc-18, fc-06; then actual
 PRED = np.array(
     [
         [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0],

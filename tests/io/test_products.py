@@ -14,7 +14,7 @@ from pipeline.io.products import is_synthetic, synthetic_flag
 from pipeline.report import Reporter
 from pipeline.stages import decide, fit_stats, indices, optimize, record
 from tests.conftest import write_config
-from tests.test_verify_sounding import _cfg, _drift_sounding, _rep, _write_stats
+from tests.verification.test_verify_sounding import _cfg, _drift_sounding, _rep, _write_stats
 
 
 @pytest.mark.parametrize(
@@ -65,7 +65,7 @@ def test_recordings_show_a_no_data_update(tmp_path):
     """Issue 14 item 1: a no-data update (no P_opt, its trajectory not flown) is recorded as
     such in the day and campaign decision logs, not as a stop."""
     from pipeline.recording.common import recording_content
-    from tests.test_recording import DAYS, write_outputs
+    from tests.recording.test_recording import DAYS, write_outputs
 
     cfg = load_config(write_outputs(tmp_path))
     out = cfg.out_dir

@@ -24,8 +24,8 @@ from pipeline.optimization.climatology import (
 )
 from pipeline.report import Reporter
 from pipeline.stages import build_db, fit_stats, indices, optimize, synth
+from tests.atmosphere.test_wind_field import analysis_world
 from tests.conftest import write_config
-from tests.test_wind_field import analysis_world
 
 SITE_LAT, SITE_LON = 40.0, 10.0
 ZONE_KM = (12.0, 40.0)
