@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.constants import R_EARTH_M
-from pipeline.days import altitude_grid, campaign_days, history_days
+from pipeline.days import altitude_grid, campaign_days, history_days, launch_hour
 from pipeline.io import products
 from pipeline.io.atomic import write_csv_atomic, write_text_atomic
 from pipeline.io.manifest import update_manifest
@@ -230,18 +230,20 @@ def per_day_gaussians(stats_of_day) -> tuple[np.ndarray, ...]:
     return tuple(np.stack(g) for g in zip(*(s.gaussians() for s in stats_of_day), strict=True))
 
 
-def ellipse_tables(cfg, db, leads, alt) -> tuple[pd.DataFrame, pd.DataFrame]:
+def ellipse_tables(cfg, db, leads, alt, hour=None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """ellipses.csv and energy.csv: history days out of sample (the other winters'
-    statistics), campaign days with the statistics of the whole history."""
+    statistics), campaign days with the statistics of the whole history; the launches at
+    ``hour`` UTC of a launch window (None: every launch, no window)."""
     sources = [lead_source(lead) for lead in leads]
     path = cfg.out_dir / ERROR_STATS_NAME
-    stats = products.read_error_stats(path, sources, alt, centre=cfg.stats.centre)
+    stats = products.read_error_stats(path, sources, alt, centre=cfg.stats.centre, launch_hour=hour)
     days, e_east, e_north = products.read_velocity_errors(path, sources)
+    at = np.ones(days.size, bool) if hour is None else launch_hour(days) == hour
     months = cfg.schedule.season_months
-    hist = np.isin(days, history_days(cfg))
+    hist = np.isin(days, history_days(cfg)) & at
     winters = winter_of(days, months)
     folds = fold_statistics(e_east[hist], e_north[hist], winters[hist], stats, winters)
-    camp = ~hist & np.isin(days, campaign_days(cfg))
+    camp = ~hist & np.isin(days, campaign_days(cfg)) & at
     labels, masks = altitude_bands(alt, cfg.target.altitude_min_m, cfg.target.altitude_max_m)
     t = cfg.target
     h_index = [int(np.argmin(np.abs(alt - h))) for h in (t.altitude_min_m, t.altitude_max_m)]
@@ -339,9 +341,22 @@ def run(cfg, rep, **_options) -> list[Path]:
     rel_df, roc_df, value_df = pd.DataFrame(rel), pd.DataFrame(roc), pd.DataFrame(value)
     db = products.open_trajectories(cfg)
     hist = products.history_mask(cfg, db)
-    thresholds = products.read_thresholds(out / THRESHOLDS_NAME, leads)
-    indices_df = indices_table(cfg, db, hist, thresholds, leads)
-    ellipses_df, energy_df = ellipse_tables(cfg, db, leads, alt)
+    parts = []
+    for hour in cfg.schedule.window_hours if cfg.schedule.windowed else (None,):
+        at = np.ones(db.day.size, bool) if hour is None else launch_hour(db.day) == hour
+        thresholds = products.read_thresholds(out / THRESHOLDS_NAME, leads, launch_hour=hour)
+        per_hour = (
+            indices_table(cfg, db, hist & at, thresholds, leads),
+            *ellipse_tables(cfg, db, leads, alt, hour),
+        )
+        if hour is not None:  # a launch window: the tables of each hour, named
+            per_hour = tuple(t.assign(launch_hour_utc=hour) for t in per_hour)
+        parts.append(per_hour)
+    indices_df, ellipses_df, energy_df = (
+        pd.concat([p[i] for p in parts], ignore_index=True) for i in range(3)
+    )
+    # the page and the recording show one launch hour of a window: the first (the CSVs hold all)
+    shown = parts[0]
     synthetic = products.outputs_synthetic(cfg)
     vdir = out / VERIFY_DIR
     tables = {
@@ -356,7 +371,7 @@ def run(cfg, rep, **_options) -> list[Path]:
     written = [write_csv_atomic(df, vdir / name) for name, df in tables.items()]
     fields = dict(
         report=report_df, reliability=rel_df, roc=roc_df, value=value_df,
-        indices=indices_df, ellipses=ellipses_df, energy=energy_df, synthetic=synthetic,
+        indices=shown[0], ellipses=shown[1], energy=shown[2], synthetic=synthetic,
         site=cfg.site.name,
     )  # fmt: skip
     written.append(write_text_atomic(vdir / REPORT_HTML_NAME, report_page(**fields)))
