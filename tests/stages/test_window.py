@@ -23,7 +23,7 @@ from pipeline.optimization.climatology import (
     wilson_interval,
 )
 from pipeline.report import Reporter
-from pipeline.stages import build_db, fit_stats, indices, optimize, synth
+from pipeline.stages import build_db, fit_stats, indices, optimize, synth, verify_decisions
 from tests.atmosphere.test_wind_field import analysis_world
 from tests.conftest import write_config
 
@@ -220,6 +220,21 @@ def test_the_window_hour_reproduces_the_one_hour_run(window_runs):
     pd.testing.assert_frame_equal(
         thr_6.reset_index(drop=True), pd.read_csv(window_runs["one"] / "thresholds.csv")
     )
+
+
+def test_verify_decisions_per_launch_hour_of_a_window(window_runs):
+    """With a window the paper's indices are computed per launch hour from that hour's
+    thresholds: the 06 UTC rows equal those of the one-hour run."""
+    rep = Reporter(verbosity=-1)
+    for name in ("window", "one"):
+        cfg = load_config(window_runs[name].parent / f"{name}.toml")
+        verify_decisions.run(cfg, rep)
+    win = pd.read_csv(window_runs["window"] / "verify" / "indices_intervals.csv")
+    one = pd.read_csv(window_runs["one"] / "verify" / "indices_intervals.csv")
+    assert set(win["launch_hour_utc"]) == {6, 9}
+    at_6 = win[win["launch_hour_utc"] == 6].drop(columns="launch_hour_utc")
+    pd.testing.assert_frame_equal(at_6.reset_index(drop=True), one)
+    assert (window_runs["window"] / "verify" / "report.html").stat().st_size > 0
 
 
 def test_leads_per_hour_follow_the_usable_rule(window_runs):
