@@ -155,17 +155,7 @@ def test_arm_no_usable_rows(tmp_path, cli):
     )
     with pytest.raises(DataError, match="no usable sounding rows.*qc_flagged 5"):
         open_sounding(path)
-    proc = cli(
-        "verify-sounding",
-        "--config",
-        "configs/default.toml",
-        "--out",
-        str(tmp_path),
-        "--sounding",
-        str(path),
-        "--wind",
-        "sounding",
-    )
+    proc = verify_sounding_cli(cli, tmp_path, path)
     assert proc.returncode == 2
     assert proc.stderr.startswith("error: ") and "no usable sounding rows" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
@@ -489,23 +479,28 @@ def _csv_sounding(folder: Path) -> str:
     return "s.csv"
 
 
+def verify_sounding_cli(cli, out, path):
+    """`verify-sounding` of ``path`` on its own profile (default config, output in ``out``)."""
+    return cli(
+        "verify-sounding",
+        "--config",
+        "configs/default.toml",
+        "--out",
+        str(out),
+        "--sounding",
+        str(path),
+        "--wind",
+        "sounding",
+    )
+
+
 def test_not_a_sounding(tmp_path, cli):
     path = tmp_path / "notes.txt"
     path.write_text("hello\n")
     with pytest.raises(DataError, match="not a radiosonde file"):
         open_sounding(path)
     assert describe_sounding(path) is None
-    proc = cli(
-        "verify-sounding",
-        "--config",
-        "configs/default.toml",
-        "--out",
-        str(tmp_path),
-        "--sounding",
-        str(path),
-        "--wind",
-        "sounding",
-    )
+    proc = verify_sounding_cli(cli, tmp_path, path)
     assert proc.returncode == 2 and "not a radiosonde file" in proc.stderr
 
 
