@@ -17,7 +17,7 @@ from pipeline.compute import map_blocks
 from pipeline.coverage import analysis_availability, forecast_availability
 from pipeline.io.inputs import input_paths
 from pipeline.io.readers import open_cached
-from pipeline.optimization.flights import DayPlan, first_gap_m, optimize_days
+from pipeline.optimization.flights import DayPlan, first_gap_m, fly_grid, optimize_days
 from pipeline.outputs import ERROR_STATS_NAME, FAILURE, PENDING, SUCCESS, UNKNOWN, lead_source
 from pipeline.timeaxis import iso, to_datetime64, to_seconds
 
@@ -35,10 +35,23 @@ class BlockResult:
     """:func:`pipeline.optimization.flights.optimize_days` output, each (d, L, ...)."""
     skipped: dict[str, str]
     """{YYYY-MM-DD: reason}"""
+    cross_validated: dict[str, np.ndarray] | None = None
+    """The same days optimised with each day's own statistics (``day_stats`` of
+    :func:`optimize_block`), on the same flights of the grid; None without them."""
+
+    def subset(self, keep: np.ndarray) -> BlockResult:
+        """The days where ``keep`` (d,) is True, their arrays (both sets) and no skips."""
+        cv = self.cross_validated
+        return BlockResult(
+            self.days[keep],
+            {k: a[keep] for k, a in self.arrays.items()},
+            {},
+            None if cv is None else {k: a[keep] for k, a in cv.items()},
+        )
 
 
 def optimize_block(
-    days, *, plan: DayPlan, analysis_paths, forecast_paths, issued_f_opt=None
+    days, *, plan: DayPlan, analysis_paths, forecast_paths, issued_f_opt=None, day_stats=None
 ) -> BlockResult:
     """:func:`optimize_days` for the launch datetimes ``days`` (one dask task).
 
@@ -48,6 +61,9 @@ def optimize_block(
     a ``reason``; a day whose analyses do not cover the flight gets the outcome "pending"
     (the analyses end before it) or "unknown". A day without any forecast run is skipped,
     with the reason. ``issued_f_opt``: {YYYY-MM-DD: f_opt (L,)} of decisions already issued.
+    ``day_stats``: {YYYY-MM-DD: VelocityErrorStats}: when it holds every day of the block,
+    the days are optimised a second time with these (``cross_validated``), on the grid's
+    flights already flown (the costly part, which does not depend on the statistics).
     """
     from pipeline.atmosphere.wind_field import AnalysisField, ForecastField
 
@@ -92,27 +108,37 @@ def optimize_block(
         fixed = np.array(
             [issued_f_opt.get(str(d)[:10], np.full(n_leads, np.nan)) for d in days], dtype=float
         )
-    arrays = optimize_days(
-        plan,
-        fc_field,
-        an_field,
-        launch_s,
-        forecast_run=forecast_run.reshape(n_days, n_leads),
-        analysis_run=analysis_run,
-        fixed_f_opt=fixed,
-    )
-    last_analysis_s = float(to_seconds(ana["time"].values).max())
-    arrays.update(
-        explanations(
-            plan, arrays, fc_reason, an_reason, launch_s + flight_s > last_analysis_s, inits_s
+    runs = {"forecast_run": forecast_run.reshape(n_days, n_leads), "analysis_run": analysis_run}
+    grid = fly_grid(plan, fc_field, launch_s, runs["forecast_run"])
+    beyond = launch_s + flight_s > float(to_seconds(ana["time"].values).max())
+    sets: list[tuple[np.ndarray, ...]] = [plan.stats.gaussians()]  # (L, A)
+    keys = [str(d)[:10] for d in days]
+    cross = bool(day_stats) and all(k in day_stats for k in keys)
+    if cross:
+        per_day = [day_stats[k].gaussians() for k in keys]
+        sets.append(tuple(np.stack(g) for g in zip(*per_day, strict=True)))  # (D, L, A)
+    results = []
+    for gaussians in sets:
+        arrays = optimize_days(
+            plan,
+            fc_field,
+            an_field,
+            launch_s,
+            **runs,
+            fixed_f_opt=fixed,
+            grid=grid,
+            gaussians=gaussians,
         )
-    )
-    arrays["run_init_s"] = inits_s
-    return BlockResult(days, arrays, skipped)
+        arrays.update(explanations(plan, gaussians, arrays, fc_reason, an_reason, beyond, inits_s))
+        arrays["run_init_s"] = inits_s
+        results.append(arrays)
+    return BlockResult(days, results[0], skipped, results[1] if cross else None)
 
 
-def explanations(plan: DayPlan, arrays, fc_reason, an_reason, beyond, inits_s) -> dict:
+def explanations(plan: DayPlan, gaussians, arrays, fc_reason, an_reason, beyond, inits_s) -> dict:
     """Decision reasons and outcomes as text, (D, L) object arrays.
+
+    gaussians: the statistics the days were optimised with, each (L, A) or (D, L, A).
 
     reason: why P_opt is NaN (the run's reason, NaN statistics in the band, the trajectory
     at f_opt leaving the data); outcome: success | failure | unknown | pending with
@@ -123,8 +149,10 @@ def explanations(plan: DayPlan, arrays, fc_reason, an_reason, beyond, inits_s) -
     reason = np.array(fc_reason, dtype=object)
     nb = plan.n_band
     lo = max(int(np.searchsorted(plan.altitude_m, plan.h1_m, side="right")) - 1, 0)
-    gaussians = np.stack(plan.stats.gaussians())[:, :, lo:nb]
-    stats_nan = ~np.isfinite(gaussians).all(axis=0)  # (L, nb - lo)
+    band = np.stack(np.broadcast_arrays(*gaussians))[..., lo:nb]
+    stats_nan = np.broadcast_to(
+        ~np.isfinite(band).all(axis=0), (n_days, n_leads, nb - lo)
+    )  # (D, L, nb - lo)
     left_m = first_gap_m(arrays["lat_pred"], arrays["t_h"], plan.altitude_m, nb)
     act_left_m = first_gap_m(arrays["lat_actual"], arrays["t_h"], plan.altitude_m, nb)
     outcome = np.full((n_days, n_leads), "", dtype=object)
@@ -132,8 +160,8 @@ def explanations(plan: DayPlan, arrays, fc_reason, an_reason, beyond, inits_s) -
     for i, j in np.ndindex(n_days, n_leads):
         if np.isnan(arrays["p_opt"][i, j]) and not reason[i, j]:
             run = f"forecast {iso(inits_s[i, j])} ({leads[j]})"
-            if stats_nan[j].any():
-                h = plan.altitude_m[lo + int(np.argmax(stats_nan[j]))]
+            if stats_nan[i, j].any():
+                h = plan.altitude_m[lo + int(np.argmax(stats_nan[i, j]))]
                 reason[i, j] = f"{ERROR_STATS_NAME}: statistics of {leads[j]} NaN at {h:.0f} m"
             elif np.isfinite(left_m[i, j]):
                 reason[i, j] = (
@@ -162,11 +190,18 @@ def explanations(plan: DayPlan, arrays, fc_reason, an_reason, beyond, inits_s) -
 def merge_blocks(parts: list[BlockResult]) -> BlockResult:
     """The blocks' days, arrays and skipped days, in block order."""
     done = [p for p in parts if p.days.size]
-    arrays = (
-        {k: np.concatenate([p.arrays[k] for p in done]) for k in done[0].arrays} if done else {}
-    )
+
+    def joined(sets: list[dict]) -> dict:
+        return {k: np.concatenate([a[k] for a in sets]) for k in sets[0]} if sets else {}
+
     days = np.concatenate([p.days for p in parts]) if parts else np.array([], "datetime64[ns]")
-    return BlockResult(days, arrays, {d: why for p in parts for d, why in p.skipped.items()})
+    cv = [p.cross_validated for p in done]
+    return BlockResult(
+        days,
+        joined([p.arrays for p in done]),
+        {d: why for p in parts for d, why in p.skipped.items()},
+        joined([c for c in cv if c is not None]) if cv and None not in cv else None,
+    )
 
 
 def split_blocks(days: np.ndarray) -> list[np.ndarray]:
@@ -175,10 +210,17 @@ def split_blocks(days: np.ndarray) -> list[np.ndarray]:
 
 
 def optimize_day_sets(
-    cfg, rep, plan: DayPlan, day_sets: list[np.ndarray], issued: dict | None = None
+    cfg,
+    rep,
+    plan: DayPlan,
+    day_sets: list[np.ndarray],
+    issued: dict | None = None,
+    day_stats: dict | None = None,
 ) -> list[BlockResult]:
     """Every set of launch datetimes in blocks through dask (one task list for all sets);
-    ``issued``: f_opt of decisions already issued ({YYYY-MM-DD: (L,)})."""
+    ``issued``: f_opt of decisions already issued ({YYYY-MM-DD: (L,)}); ``day_stats``:
+    {YYYY-MM-DD: VelocityErrorStats}, each day of the sets in it optimised a second time
+    with its own (:func:`optimize_block`)."""
     analysis_paths, forecast_paths = input_paths(cfg)
     per_set = [split_blocks(days) for days in day_sets]
     results = map_blocks(
@@ -191,6 +233,7 @@ def optimize_day_sets(
         analysis_paths=analysis_paths,
         forecast_paths=forecast_paths,
         issued_f_opt=issued or None,
+        day_stats=day_stats or None,
     )
     out, start = [], 0
     for blocks in per_set:

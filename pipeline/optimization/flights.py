@@ -83,6 +83,31 @@ def fly(integrate, field, launch_s, plan: DayPlan, t_h_s: np.ndarray, run):
     return lat, lon
 
 
+def fly_grid(plan: DayPlan, forecast_field, launch_s, forecast_run, integrate=None):
+    """Forecast trajectories (lat, lon) (D, L, F, nb) [deg] of every (day, lead, free lift)
+    of the grid, in one call, up to the band's top (``plan.n_band`` altitudes).
+
+    launch_s (D,) [s since 1970-01-01 UTC]; forecast_run (D, L): the run of each (day, lead)
+    in ``forecast_field`` (-1: no run, not flown, NaN).
+    """
+    if integrate is None:
+        from pipeline.trajectory import integrate_ascents as integrate
+    launch_s = np.atleast_1d(np.asarray(launch_s, dtype=float))
+    n_days, n_leads, f = launch_s.size, plan.leads_h.size, plan.free_lift
+    forecast_run = np.asarray(forecast_run, dtype=np.int64).reshape(n_days * n_leads)
+    t_h_grid = plan.t_h_s(f)[:, : plan.n_band]  # (F, nb)
+    lat, lon = fly(
+        integrate,
+        forecast_field,
+        np.repeat(launch_s, n_leads * f.size),
+        plan,
+        np.tile(t_h_grid, (n_days * n_leads, 1)),
+        run=np.repeat(forecast_run, f.size),
+    )
+    shape = (n_days, n_leads, f.size, plan.n_band)
+    return lat.reshape(shape), lon.reshape(shape)
+
+
 def optimize_days(
     plan: DayPlan,
     forecast_field,
@@ -93,6 +118,8 @@ def optimize_days(
     forecast_run=None,
     analysis_run=None,
     fixed_f_opt=None,
+    grid=None,
+    gaussians=None,
 ) -> dict[str, np.ndarray]:
     """Steps 1-4 of the module docstring for D launches at once; arrays (D, L, ...).
 
@@ -101,8 +128,10 @@ def optimize_days(
     not flown); analysis_field: the "actual" atmosphere, ``analysis_run`` (D,) each day's
     run (default d; -1: no analyses, not flown); fixed_f_opt (D, L): an f_opt already issued
     (NaN: optimise), flown as it is; integrate: ``integrate_ascents`` (or a stand-in of the
-    same signature). Every (day, lead, free lift) of the grid is flown in one call, and the
-    refinement of Eqs. 19 and 23 runs on all (day, lead) problems at once.
+    same signature). ``grid``: the grid's trajectories of :func:`fly_grid` when already
+    flown (they do not depend on the statistics); ``gaussians``: (mean_e, std_e, mean_n,
+    std_n), each (L, A) or per day (D, L, A) [m s-1] (default: ``plan.stats.gaussians()``).
+    The refinement of Eqs. 19 and 23 runs on all (day, lead) problems at once.
     Returns p_hat (D, L, F), f_opt, p_opt (NaN: missing data), f_bar_min, f_bar_max,
     f_bar_min_at_limit, f_bar_max_at_limit (P_hat >= p0 at the grid's bound), altitude_best
     (D, L), lat_pred, lon_pred, t_h, p_good, lat_actual, lon_actual (D, L, A), actual_success
@@ -118,22 +147,22 @@ def optimize_days(
     if analysis_run is None:
         analysis_run = np.arange(n_days)
     forecast_run = np.asarray(forecast_run, dtype=np.int64).reshape(n_runs)
+    if grid is None:
+        grid = fly_grid(plan, forecast_field, launch_s, forecast_run, integrate)
+    lat, lon = grid
     alt_b = plan.altitude_m[:nb]
     t_h_grid = plan.t_h_s(f)[:, :nb]  # (F, nb)
-    lat, lon = fly(
-        integrate,
-        forecast_field,
-        np.repeat(launch_s, n_leads * f.size),
-        plan,
-        np.tile(t_h_grid, (n_runs, 1)),
-        run=np.repeat(forecast_run, f.size),
-    )
-    lat = lat.reshape(n_days, n_leads, f.size, nb)
-    lon = lon.reshape(n_days, n_leads, f.size, nb)
-    gaussians = plan.stats.gaussians()  # (L, A), the centre applied
-    mean_e, std_e, mean_n, std_n = (s[:, :nb] for s in gaussians)  # (L, nb)
+    if gaussians is None:
+        gaussians = plan.stats.gaussians()  # (L, A), the centre applied
+    g_e, g_se, g_n, g_sn = gaussians
+    mean_e, std_e, mean_n, std_n = (s[..., :nb] for s in gaussians)  # (..., L, nb)
     band = (plan.zones, alt_b, plan.h1_m, plan.h2_m)
-    per_free_lift = (mean_e[:, None], std_e[:, None], mean_n[:, None], std_n[:, None])
+    per_free_lift = (
+        mean_e[..., None, :],
+        std_e[..., None, :],
+        mean_n[..., None, :],
+        std_n[..., None, :],
+    )
     p_grid = p_hat(lat, lon, t_h_grid, *per_free_lift, *band)
     day_i, lead_i = np.indices((n_days, n_leads))
 
@@ -160,12 +189,15 @@ def optimize_days(
     lat_pred, lon_pred, lat_act, lon_act = (
         a.reshape(shape) for a in (lat_pred, lon_pred, lat_act, lon_act)
     )
-    pg = p_good(lat_pred, lon_pred, t_h_opt, *gaussians, plan.zones)
+    pg = p_good(lat_pred, lon_pred, t_h_opt, g_e, g_se, g_n, g_sn, plan.zones)
     p_opt, h_best = p_hat(
         lat_pred,
         lon_pred,
         t_h_opt,
-        *gaussians,
+        g_e,
+        g_se,
+        g_n,
+        g_sn,
         plan.zones,
         plan.altitude_m,
         plan.h1_m,

@@ -32,7 +32,7 @@ from pipeline.errors import DataError, InputError
 from pipeline.io import products
 from pipeline.io.atomic import write_csv_atomic, write_netcdf_atomic
 from pipeline.io.manifest import update_manifest
-from pipeline.optimization.blocks import merge_blocks, optimize_day_sets
+from pipeline.optimization.blocks import BlockResult, merge_blocks, optimize_day_sets
 from pipeline.optimization.plan import lead_stats, make_plan
 from pipeline.optimization.tables import decision_rows, optimize_dataset
 from pipeline.outputs import (
@@ -52,6 +52,7 @@ from pipeline.outputs import (
     UNKNOWN,
     synthetic_label,
 )
+from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.zones import zone_outcome
 from pipeline.verification.cross_validation import fold_statistics, fold_thresholds, winter_of
 
@@ -135,23 +136,31 @@ def with_launch_hour(rows: pd.DataFrame, result, hour: int | None, n_leads: int)
     return rows
 
 
-def cross_validated_history(cfg, rep, plan, days: np.ndarray, hour: int | None) -> pd.DataFrame:
-    """decisions_cv.csv rows (DESIGN 4.7): the history ``days`` optimised and decided with
-    the statistics (error_stats.nc ``e_east``, ``e_north``) and thresholds (the Table 2 I1
-    of trajectories.nc) of the other winters, at launch ``hour`` of a window (None: no
-    window); no-data rows when the history has one winter."""
-    months, leads = cfg.schedule.season_months, plan.leads_h
+@dataclasses.dataclass(frozen=True)
+class Folds:
+    """Leave one winter out (DESIGN 4.7) for the history days of one launch hour."""
+
+    day_stats: dict[str, VelocityErrorStats]
+    """{YYYY-MM-DD: the statistics of the other winters}"""
+    thresholds: dict[int, np.ndarray]
+    """{winter: I1 per lead (L,) of the other winters}"""
+    one_winter: str
+    """Why no day is out of sample ("": the history holds several winters)."""
+
+
+def leave_one_winter_out(cfg, plan, days: np.ndarray, hour: int | None) -> Folds:
+    """The folds for the history ``days`` at launch ``hour`` of a window (None: no window):
+    statistics from error_stats.nc (``e_east``, ``e_north``) and thresholds (the Table 2 I1
+    of trajectories.nc) of the other winters."""
+    months = cfg.schedule.season_months
     sources = list(plan.stats.sources)
     err_days, e_east, e_north = products.read_velocity_errors(
         cfg.out_dir / ERROR_STATS_NAME, sources
     )
     fit = np.isin(err_days, hour_days(history_days(cfg), hour))
+    winters = winter_of(days, months)
     stats = fold_statistics(
-        e_east[fit],
-        e_north[fit],
-        winter_of(err_days[fit], months),
-        plan.stats,
-        winter_of(days, months),
+        e_east[fit], e_north[fit], winter_of(err_days[fit], months), plan.stats, winters
     )
     db = products.open_trajectories(cfg)
     hist = products.history_mask(cfg, db) & np.isin(db.day, hour_days(db.day, hour))
@@ -169,20 +178,30 @@ def cross_validated_history(cfg, rep, plan, days: np.ndarray, hour: int | None) 
         outcome[:, [db.index(s) for s in sources]].T,
         outcome[:, db.index(products.ACTUAL)],
         winter_of(db.day[hist], months),
-        winter_of(days, months),
+        winters,
         delta=cfg.stats.delta,
         min_count=cfg.stats.min_count,
     )
-    winters = winter_of(days, months)
+    fitted = np.unique(winter_of(err_days[fit], months))
+    one = f"the history holds one winter ({int(fitted[0])}) only" if fitted.size == 1 else ""
+    day_stats = {str(d)[:10]: stats[int(w)] for d, w in zip(days, winters, strict=True)}
+    return Folds(day_stats, thresholds, one)
+
+
+def cross_validated_rows(cfg, history: BlockResult, folds: Folds, hour: int | None):
+    """decisions_cv.csv rows (DESIGN 4.7): each winter's days, optimised with the other
+    winters' statistics (``history.cross_validated``), decided with their thresholds;
+    no-data rows when the history has one winter."""
+    leads = np.array(sorted(cfg.schedule.forecast_leads_h, reverse=True), dtype=np.int64)
+    cv = BlockResult(history.days, history.cross_validated or {}, {})
+    winters = winter_of(history.days, cfg.schedule.season_months)
     parts = []
     for w in np.unique(winters):
-        plan_w = dataclasses.replace(plan, stats=stats[int(w)])
-        (result,) = optimize_day_sets(cfg, rep, plan_w, [days[winters == w]])
-        rows = decision_rows(cfg, result, thresholds[int(w)], leads)
-        rows = with_launch_hour(rows, result, hour, leads.size)
-        if np.unique(winter_of(err_days[fit], months)).size < 2:
-            why = f"leave one winter out: the history holds one winter ({int(w)}) only"
-            rows = rows.assign(decision=NO_DATA, reason=why)
+        part = cv.subset(winters == w)
+        rows = decision_rows(cfg, part, folds.thresholds[int(w)], leads)
+        rows = with_launch_hour(rows, part, hour, leads.size)
+        if folds.one_winter:
+            rows = rows.assign(decision=NO_DATA, reason=f"leave one winter out: {folds.one_winter}")
         parts.append(rows)
     return pd.concat(parts, ignore_index=True).sort_values(
         ["day", "lead_h"], ascending=[True, False], ignore_index=True
@@ -204,15 +223,21 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
         stats = lead_stats(cfg, leads, alt, launch_hour=hour)
         thresholds = products.read_thresholds(out / THRESHOLDS_NAME, leads, launch_hour=hour)
         plan = make_plan(cfg, alt, leads, stats)
-        camp = hour_days(camp_all, hour)
+        camp, hist = hour_days(camp_all, hour), hour_days(hist_all, hour)
+        folds = leave_one_winter_out(cfg, plan, hist, hour) if hist.size else None
         campaign, history = optimize_day_sets(
-            cfg, rep, plan, [camp, hour_days(hist_all, hour)], issued_f_opt(old, camp, leads)
+            cfg,
+            rep,
+            plan,
+            [camp, hist],
+            issued_f_opt(old, camp, leads),
+            day_stats=folds.day_stats if folds else None,
         )
         rows = decision_rows(cfg, campaign, thresholds, leads)
         rows = with_launch_hour(rows, campaign, hour, leads.size)
         h_rows = cv_rows = None
-        if history.days.size:
-            cv_rows = cross_validated_history(cfg, rep, plan, history.days, hour)
+        if folds and history.days.size:
+            cv_rows = cross_validated_rows(cfg, history, folds, hour)
             h_rows = decision_rows(cfg, history, thresholds, leads).merge(
                 cv_rows[["day", "lead_h", "p_opt"]].rename(columns={"p_opt": "p_opt_cv"}),
                 on=["day", "lead_h"],
