@@ -20,12 +20,9 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from pipeline.atmosphere.synthetic import (
-    World,
-    WorldParameters,
-    format_statistics,
-    world_statistics,
-)
+from pipeline.atmosphere.synthetic.layout import WorldParameters
+from pipeline.atmosphere.synthetic.statistics import format_statistics, world_statistics
+from pipeline.atmosphere.synthetic.world import World
 from pipeline.config import section_values, sha256_of
 from pipeline.days import all_days
 from pipeline.errors import InputError

@@ -14,7 +14,11 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pipeline.atmosphere import synthetic as S
+from pipeline.atmosphere.synthetic.autoregressive import autoregressive_series
+from pipeline.atmosphere.synthetic.balance import coriolis_s, hypsometric_heights_m
+from pipeline.atmosphere.synthetic.layout import world_spec
+from pipeline.atmosphere.synthetic.statistics import world_statistics
+from pipeline.atmosphere.synthetic.world import World
 from pipeline.cli import main
 from pipeline.config import load_config
 from pipeline.constants import G0_M_S2, R_DRY_AIR_J_KG_K
@@ -95,7 +99,7 @@ def forecast(cfg):
 
 @pytest.fixture(scope="module")
 def stats(cfg, analysis, forecast):
-    return S.world_statistics(analysis, forecast, world_parameters(cfg))
+    return world_statistics(analysis, forecast, world_parameters(cfg))
 
 
 # ----------------------------------------------------------------------------- acceptance
@@ -164,9 +168,9 @@ def test_same_seed_identical_files(world_dir, tmp_path):
 
 def test_other_seed_other_world(cfg):
     other = dataclasses.replace(cfg, synthetic=dataclasses.replace(cfg.synthetic, seed=8))
-    times = S.world_spec(world_parameters(cfg)).analysis_times[:3]
-    a = S.World(world_parameters(cfg)).truth(times)["u"]
-    b = S.World(world_parameters(other)).truth(times)["u"]
+    times = world_spec(world_parameters(cfg)).analysis_times[:3]
+    a = World(world_parameters(cfg)).truth(times)["u"]
+    b = World(world_parameters(other)).truth(times)["u"]
     assert np.abs(a - b).max() > 1.0
 
 
@@ -195,13 +199,13 @@ def test_winter_temperatures_with_day_to_day_variability(analysis, cfg):
 
 def test_winds_are_geostrophic_and_temperature_follows_thermal_wind(cfg):
     """u = -(1/f) dPhi/dy, v = (1/f) dPhi/dx on the grid (centred differences, one time)."""
-    world = S.World(world_parameters(cfg))
+    world = World(world_parameters(cfg))
     f = world.truth(world.spec.analysis_times[:1])
     ny, nx = world.spec.lat.size, world.spec.lon.size
     zg = f["zg"][0].reshape(-1, ny, nx) * G0_M_S2
     dy = np.deg2rad(cfg.synthetic.grid_step_deg) * 6_371_008.8
     dx = dy * np.cos(np.deg2rad(cfg.site.lat))
-    fc = S.coriolis_s(cfg.site.lat)
+    fc = coriolis_s(cfg.site.lat)
     ug = -(zg[:, 2:, 1:-1] - zg[:, :-2, 1:-1]) / (2 * dy) / fc
     vg = (zg[:, 1:-1, 2:] - zg[:, 1:-1, :-2]) / (2 * dx) / fc
     u = f["u"][0].reshape(-1, ny, nx)[:, 1:-1, 1:-1]
@@ -215,19 +219,19 @@ def test_winds_are_geostrophic_and_temperature_follows_thermal_wind(cfg):
 
 def test_hypsometric_kernel_isothermal_layer():
     p = np.array([100_000.0, 50_000.0])
-    z = S.hypsometric_heights_m(np.array(100.0), np.array([250.0, 250.0]), p)
+    z = hypsometric_heights_m(np.array(100.0), np.array([250.0, 250.0]), p)
     assert z[1] - z[0] == pytest.approx(R_DRY_AIR_J_KG_K * 250.0 / G0_M_S2 * np.log(2.0))
 
 
 def test_autoregressive_series_variance_and_autocorrelation():
     rng = np.random.default_rng(1)
-    a = S.autoregressive_series(rng, (4000, 20, 8), decorrelation_h=10.0, order=2)
+    a = autoregressive_series(rng, (4000, 20, 8), decorrelation_h=10.0, order=2)
     assert np.mean(np.abs(a[:, 0]) ** 2) == pytest.approx(1.0, rel=0.05)  # stationary at once
     assert np.mean(np.abs(a[:, -1]) ** 2) == pytest.approx(1.0, rel=0.05)
     r = np.mean((a[:, 0] * np.conj(a[:, 10])).real)
     # (1 + tau/T) exp(-tau/T) = 2/e at tau = T (discrete hourly filter: within 0.03)
     assert r == pytest.approx(2 * np.exp(-1.0), abs=0.04)
-    b = S.autoregressive_series(rng, (4000, 20, 8), decorrelation_h=10.0, order=1)
+    b = autoregressive_series(rng, (4000, 20, 8), decorrelation_h=10.0, order=1)
     assert np.mean(np.abs(b[:, 0]) ** 2) == pytest.approx(1.0, rel=0.05)
     assert np.mean((b[:, 0] * np.conj(b[:, 10])).real) == pytest.approx(np.exp(-1.0), abs=0.03)
 
@@ -236,7 +240,7 @@ def test_autoregressive_series_variance_and_autocorrelation():
 
 
 def test_files_read_back_with_expected_layout(analysis, forecast, cfg):
-    spec = S.world_spec(world_parameters(cfg))
+    spec = world_spec(world_parameters(cfg))
     for ds in (analysis, forecast):
         assert ds.attrs["synthetic"] == 1
         assert "SYNTHETIC" in ds.attrs["title"]
@@ -328,7 +332,7 @@ def test_default_config_world_layout():
     """configs/default.toml: Arbatax, >= 16 levels to 20 hPa, +-4 degrees, every lead daily."""
     cfg = load_config(ROOT / "configs" / "default.toml")
     assert cfg.data.synthetic
-    spec = S.world_spec(world_parameters(cfg))
+    spec = world_spec(world_parameters(cfg))
     assert spec.level_pa.size >= 16 and spec.level_pa.min() <= 3_000.0
     assert spec.lat[0] <= cfg.site.lat - 4.0 and spec.lat[-1] >= cfg.site.lat + 4.0
     assert spec.lon[0] <= cfg.site.lon - 4.0 and spec.lon[-1] >= cfg.site.lon + 4.0
