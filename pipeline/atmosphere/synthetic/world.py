@@ -122,6 +122,12 @@ class World:
 
     def truth(self, times) -> dict[str, np.ndarray]:
         """u, v [m s-1], t [K], zg [m] of the truth at times (whole hours): (time, level, point)."""
+        u, v, t_k, z_bottom = self._truth_below_heights(times)
+        zg = hypsometric_heights_m(z_bottom, np.moveaxis(t_k, 1, -1), self.spec.level_pa)
+        return {"u": u, "v": v, "t": t_k, "zg": np.moveaxis(zg, -1, 1)}
+
+    def _truth_below_heights(self, times) -> tuple[np.ndarray, ...]:
+        """u, v, t of the truth (time, level, point) and its bottom-level height (time, point)."""
         times = np.asarray(times, dtype="datetime64[ns]")
         idx = self._index(times)
         t_s = (idx + self.h0).astype(np.float64) * 3600.0
@@ -135,25 +141,24 @@ class World:
             self.t_ref_k[None, :, None]
             - (self.f0 / R_DRY_AIR_J_KG_K) * du0[:, :, None] * self.y_m[None, None, :]
         )
-        t_k = t_k + airmass_profile(x)[None, :, None] * self.t_airmass_k[idx][:, None, None]
+        t_k += airmass_profile(x)[None, :, None] * self.t_airmass_k[idx][:, None, None]
         for modes, comp, a in (
             (self.syn, SYNOPTIC, self.a_syn),
             (self.meso, MESOSCALE, self.a_meso),
         ):
             g, gu, gv = modes.fields(a[idx] * modes.drift(t_s))
             prof, dprof = vertical_profile(comp, x)
-            u = u + prof[None, :, None] * gu[:, None, :]
-            v = v + prof[None, :, None] * gv[:, None, :]
-            t_k = t_k + (dprof[None, :, None] / R_DRY_AIR_J_KG_K) * g[:, None, :]
-            phi = phi + prof[0] * g
+            u += prof[None, :, None] * gu[:, None, :]
+            v += prof[None, :, None] * gv[:, None, :]
+            t_k += (dprof[None, :, None] / R_DRY_AIR_J_KG_K) * g[:, None, :]
+            phi += prof[0] * g
         # 1000 hPa height (bottom level; the profile's x may not be 0 when levels start higher)
         z_bottom = (
             Z1000_MEAN_M
             + self.z1000_anomaly_m[idx][:, None]
             + (phi - self.f0 * u0[:, :1] * self.y_m[None, :]) / G0_M_S2
         )
-        zg = hypsometric_heights_m(z_bottom, np.moveaxis(t_k, 1, -1), self.spec.level_pa)
-        return {"u": u, "v": v, "t": t_k, "zg": np.moveaxis(zg, -1, 1)}
+        return u, v, t_k, z_bottom
 
     # -- forecasts
 
@@ -191,7 +196,7 @@ class World:
         steps = self.spec.forecast_steps_h
         n_i, n_s = len(inits), len(steps)
         valid = (inits[:, None] + steps[None, :].astype("timedelta64[h]")).ravel()
-        truth = self.truth(valid)
+        u, v, t_k, z_truth = self._truth_below_heights(valid)
         vidx = self._index(valid)
         phi = self.sy.forecast_error_shared_fraction
         own = self._own_error_coefficients(inits)
@@ -202,14 +207,11 @@ class World:
         g, gu, gv = self.err.fields(coeff[:, :-1])
         t_uniform_k = coeff[:, -1].real * np.sqrt(2.0) * T_ERROR_PER_WIND_ERROR_K_S_M
         prof, dprof = vertical_profile(ERROR, self.x_lev)
-        u = truth["u"] + prof[None, :, None] * gu[:, None, :]
-        v = truth["v"] + prof[None, :, None] * gv[:, None, :]
-        t_k = (
-            truth["t"]
-            + (dprof[None, :, None] / R_DRY_AIR_J_KG_K) * g[:, None, :]
-            + airmass_profile(self.x_lev)[None, :, None] * t_uniform_k[:, None, None]
-        )
-        z_bottom = truth["zg"][:, 0, :] + prof[0] * g / G0_M_S2
+        u += prof[None, :, None] * gu[:, None, :]
+        v += prof[None, :, None] * gv[:, None, :]
+        t_k += (dprof[None, :, None] / R_DRY_AIR_J_KG_K) * g[:, None, :]
+        t_k += airmass_profile(self.x_lev)[None, :, None] * t_uniform_k[:, None, None]
+        z_bottom = z_truth + prof[0] * g / G0_M_S2
         zg = np.moveaxis(
             hypsometric_heights_m(z_bottom, np.moveaxis(t_k, 1, -1), self.spec.level_pa), -1, 1
         )
