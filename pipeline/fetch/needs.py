@@ -46,6 +46,8 @@ class Needs:
     analysis_pattern: Path
     """``[data] analysis`` resolved: a folder and a file name with one ``*``."""
     forecast_pattern: Path
+    soundings_pattern: Path | None = None
+    """``[data] soundings`` resolved (where fetch writes the ascents); None when empty."""
 
     def analysis_times_s(self, step_s: float) -> list[np.ndarray]:
         """Per launch day the analysis times [s] on a source's time grid."""
@@ -102,6 +104,7 @@ def needs_of(cfg, day: dt.date | None = None, with_config_days: bool = False) ->
         region=region,
         analysis_pattern=_pattern(cfg, "analysis"),
         forecast_pattern=_pattern(cfg, "forecast"),
+        soundings_pattern=cfg.resolve(cfg.data.soundings) if cfg.data.soundings else None,
     )
 
 
@@ -144,14 +147,16 @@ def check_span(source: str, first: dt.date, last: dt.date | None, times_s) -> No
 
 @dataclasses.dataclass(frozen=True)
 class Request:
-    """One output file of one source: what :func:`fetch` downloads and writes (a plan entry)."""
+    """One output file of one source, or several from one answer (``outputs``): what
+    :func:`fetch` downloads and writes (a plan entry)."""
 
     source: str
     kind: str
-    """"analysis" or "forecast"."""
+    """"analysis", "forecast" or "soundings"."""
     dest: Path
     times_s: tuple[float, ...]
-    """Analysis times, or the forecast run's init (one value) [s since 1970]."""
+    """Analysis times, the forecast run's init (one value), or the launch times whose
+    soundings are wanted (one per file) [s since 1970]."""
     steps_s: tuple[float, ...]
     """Forecast steps [s] (empty for analyses)."""
     levels_hpa: tuple[float, ...]
@@ -168,3 +173,26 @@ class Request:
     """The grid a regridding server (the CDS) is asked for [deg]; None: the source's own."""
     merge: bool = False
     """The steps or times are what a present file lacks: join them with its data."""
+    outputs: tuple[Path, ...] = ()
+    """The files one answer yields when it is more than ``dest`` (an IGRA2 station zip: one
+    per launch day, in the order of ``times_s``); empty: ``dest`` alone."""
+    station: str = ""
+    """The observing station of a soundings request (an IGRA2 id, a WMO number)."""
+    tolerance_s: float = 0.0
+    """A sounding counts for a launch time if released within this of it [s]."""
+
+    @property
+    def files(self) -> tuple[Path, ...]:
+        """Every file the request writes."""
+        return self.outputs or (self.dest,)
+
+    def only(self, keep) -> Request:
+        """The request for the files at indices ``keep`` of :attr:`files` alone (its times
+        with them; the answer, and so the bytes and messages, is the same)."""
+        files = [self.files[i] for i in keep]
+        return dataclasses.replace(
+            self,
+            dest=files[0],
+            outputs=tuple(files) if self.outputs else (),
+            times_s=tuple(self.times_s[i] for i in keep),
+        )

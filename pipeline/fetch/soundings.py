@@ -1,20 +1,17 @@
-"""`fetch --what soundings`: the radiosonde ascent nearest the launch hour of every history and
-campaign day, from IGRA2 (NCEI's station files, the history) or the University of Wyoming
-service (recent days) (DESIGN 4.5).
-
-Every request goes through the shared :class:`pipeline.fetch.download.Downloader` (retries
-with back-off on timeouts and 5xx, one-line errors for 4xx and unreachable hosts, the bytes
-the progress bar shows). IGRA2 is one plain GET of the station's zip (siphon's IGRAUpperAir
-would add nothing but its transport: its parser misreads RELTIME); Wyoming is siphon's
-WyomingUpperAir (its request and TEXT:CSV parser) with its GET replaced by the downloader's.
+"""Radiosonde soundings, the third kind of fetched data (DESIGN 4.5): what the two sounding
+sources, :mod:`.igra2` (NCEI's station files, the history) and :mod:`.wyoming` (the
+University of Wyoming service, recent days), share. Each source is a ``plan``/``fetch``
+pair like the gridded ones, downloaded by :func:`pipeline.fetch.session.download`.
 
 Keys: ``[fetch] soundings`` ("igra2" | "wyoming" | "none"), ``station`` (an IGRA2 id such as
 "ITM00016560" for IGRA2; a WMO number or ICAO id for Wyoming), ``sounding_tolerance_h`` (the
 ascent must be released within this of the launch hour), ``igra2_url`` / ``wyoming_url`` (the
 services' roots: a mirror, or a test server). Each day's ascent is written to the folder of
 ``[data] soundings`` as a CF trajectory netCDF (:mod:`pipeline.io.soundings.cf`), which
-`verify-sounding` reads: ``<station>_<YYYYmmdd>.nc``. A day already present is not fetched again;
-days without an ascent within the tolerance are listed.
+`verify-sounding` reads: ``<station>_<YYYYmmdd>.nc``. A day already present is not fetched
+again; days without an ascent within the tolerance are listed, remembered in the ``fetch``
+entry of manifest.json with the time they were asked, and asked again only MISS_RETRY_S
+later.
 
 Positions: Wyoming's CSV gives each level's position and time where the sonde measured them
 (BUFR-era ascents): written as measured. IGRA2 gives none (and older Wyoming ascents only the
@@ -28,34 +25,17 @@ from __future__ import annotations
 
 import datetime as dt
 import fnmatch
-import io
-import time
-import zipfile
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from types import SimpleNamespace
-from urllib.parse import quote
 
 import numpy as np
 import pandas as pd
 
-from pipeline.days import all_days, launch_time
-from pipeline.errors import ConfigError, DataError, InputError
-from pipeline.fetch.download import Downloader, NotFound
-from pipeline.io.atomic import remove_temporaries, write_netcdf_atomic
-from pipeline.io.conventions import ZERO_CELSIUS_K
-from pipeline.io.manifest import read_manifest, update_manifest
-from pipeline.io.soundings import Sounding, read_igra2, sounding_dataset
-from pipeline.io.soundings.wyoming import sounding_from_levels
+from pipeline.errors import ConfigError
+from pipeline.fetch.needs import Needs, Request
+from pipeline.io.atomic import write_netcdf_atomic
+from pipeline.io.soundings import Sounding, sounding_dataset
 
-LICENCES = {
-    "igra2": "IGRA v2, NOAA NCEI (public domain); cite doi:10.7289/V5X63K0Q",
-    "wyoming": "University of Wyoming, Department of Atmospheric Science, upper-air archive",
-}
-SYNOPTIC_STEP_H = 6
-"""Wyoming ascents are asked for at the synoptic hours 00, 06, 12, 18 UTC. [h]"""
-RELEASE_BEFORE_NOMINAL = np.timedelta64(90, "m")
-"""A sonde is released up to this long before its nominal (synoptic) hour."""
+KIND = "soundings"
 MISS_RETRY_S = 86_400.0
 """A day found without an ascent is asked again this long after it was asked [s] (late
 ascents reach the archives; asking on every run would not bring them sooner)."""
@@ -64,45 +44,51 @@ ascents reach the archives; asking on every run would not bring them sooner)."""
 # ----------------------------------------------------------------------------- plan
 
 
-def sounding_folder(cfg) -> tuple[Path, str]:
-    """The folder fetched soundings go to and the file pattern, from ``[data] soundings``."""
-    pattern = cfg.data.soundings
-    if not pattern:
+def sounding_folder(pattern: Path | None) -> Path:
+    """The folder fetched soundings go to, from ``[data] soundings`` resolved (``pattern``,
+    None when the key is empty); ConfigError unless fetch's file names match it."""
+    if pattern is None:
         raise ConfigError(
-            f"{cfg.path}: [data] soundings: empty; expected a glob such as "
+            "[data] soundings: empty; expected a glob such as "
             '"soundings/*.nc" (where fetch writes the soundings and verify-sounding reads them)'
         )
-    path = cfg.resolve(pattern)
-    folder = path.parent
-    if any(c in str(folder) for c in "*?["):
+    if any(c in str(pattern.parent) for c in "*?["):
         raise ConfigError(
-            f"{cfg.path}: [data] soundings: {pattern!r}: wildcards only in the file name "
+            f"[data] soundings: {str(pattern)!r}: wildcards only in the file name "
             "part, e.g. 'soundings/*.nc'"
         )
-    if not fnmatch.fnmatch("XXXXX_20000101.nc", path.name):
+    if not fnmatch.fnmatch("XXXXX_20000101.nc", pattern.name):
         raise ConfigError(
-            f"{cfg.path}: [data] soundings: {pattern!r} would not match the files fetch "
+            f"[data] soundings: {str(pattern)!r} would not match the files fetch "
             "writes (<station>_<YYYYmmdd>.nc); use e.g. 'soundings/*.nc'"
         )
-    return folder, path.name
+    return pattern.parent
 
 
-def launch_times(cfg, days) -> np.ndarray:
-    """Launch datetimes [ns] of ``days`` (dates or datetimes; None = every history and
-    campaign day)."""
-    if days is None:
-        return all_days(cfg)
-    out: list[np.datetime64] = []
-    for day in days:
-        if isinstance(day, dt.datetime):
-            out.append(np.datetime64(day, "ns"))
-        elif isinstance(day, dt.date):
-            out.append(launch_time(day, cfg.schedule))
-        else:
-            value = np.datetime64(day, "ns")
-            date = value.astype("datetime64[D]")
-            out.append(launch_time(date.astype(dt.date), cfg.schedule) if value == date else value)
-    return np.unique(np.array(out, dtype="datetime64[ns]"))
+def station_of(settings) -> str:
+    """``[fetch] station``; ConfigError when empty."""
+    station = settings.station.strip()
+    if not station:
+        raise ConfigError(
+            "[fetch] station: empty; expected the radiosonde station "
+            "(an IGRA2 id such as ITM00016560, or a WMO number for wyoming)"
+        )
+    return station
+
+
+def tolerance_s(settings) -> float:
+    """``[fetch] sounding_tolerance_h`` [s]."""
+    return float(round(settings.sounding_tolerance_h * 3600))
+
+
+def launch_of(t_s: float) -> np.datetime64:
+    """A launch time [s since 1970] as datetime64[ns]."""
+    return np.datetime64(int(round(t_s)), "s").astype("datetime64[ns]")
+
+
+def launches(needs: Needs) -> list[np.datetime64]:
+    """The launch times of the needs [ns]."""
+    return [launch_of(t) for t in needs.launch_s]
 
 
 def target_path(folder: Path, station: str, launch: np.datetime64) -> Path:
@@ -110,152 +96,16 @@ def target_path(folder: Path, station: str, launch: np.datetime64) -> Path:
     return folder / f"{station}_{day}.nc"
 
 
-# ----------------------------------------------------------------------------- services
+def day_of(t_s: float) -> str:
+    """YYYY-mm-dd of a launch time [s since 1970]."""
+    return str(launch_of(t_s).astype("datetime64[D]"))
 
 
-def service_url(cfg, source: str) -> str:
-    """The root of ``source`` ("igra2" | "wyoming") from ``[fetch]``."""
-    return (cfg.fetch.igra2_url if source == "igra2" else cfg.fetch.wyoming_url).rstrip("/")
-
-
-def igra2_path(station: str) -> str:
-    """The station's period-of-record file under the IGRA2 root (NCEI's layout)."""
-    return f"data/data-por/{station}-data.txt.zip"
-
-
-def igra2_soundings(cfg, station: str, dl: Downloader) -> list[Sounding]:
-    """Every ascent of the IGRA2 station file of ``station`` (one zip holding the station's
-    whole record, downloaded whole), read by :func:`pipeline.io.soundings.read_igra2`."""
-    url = f"{service_url(cfg, 'igra2')}/{igra2_path(station)}"
-    try:
-        content = dl.get(url)
-    except NotFound:
-        raise InputError(
-            f"[fetch] station {station!r}: no IGRA2 station file {url} (HTTP 404); expected "
-            "an IGRA2 id such as ITM00016560 (igra2-station-list.txt)"
-        ) from None
-    try:
-        with zipfile.ZipFile(io.BytesIO(content)) as zf:
-            text = zf.read(zf.infolist()[0]).decode("utf-8", errors="replace")
-    except (zipfile.BadZipFile, IndexError) as err:
-        raise DataError(f"IGRA2 {url}: not a zipped station file ({err})") from None
-    return read_igra2(Path(igra2_path(station)), text=text)
-
-
-def wyoming_endpoint(url: str, dl: Downloader):
-    """siphon's WyomingUpperAir on ``url`` (a mirror or a test server), its one GET through
-    ``dl``: a 404 ("no data then") raises NotFound, other failures DataError."""
-    from siphon.simplewebservice.wyoming import WyomingUpperAir
-
-    class Endpoint(WyomingUpperAir):
-        def __init__(self):
-            super().__init__()
-            self._base = url.rstrip("/") + "/"
-
-        def get(self, path, params=None):
-            body = dl.get(quote(path, safe=":/?&=%"))  # siphon leaves the spaces in
-            return SimpleNamespace(content=body, text=body.decode("utf-8", errors="replace"))
-
-    return Endpoint
-
-
-def wyoming_sounding(cfg, station: str, when: np.datetime64, dl: Downloader) -> Sounding | None:
-    """The Wyoming ascent of ``station`` at ``when`` through siphon's WyomingUpperAir (its
-    TEXT:CSV); None if the service has none then (HTTP 404). Levels with their own positions
-    and times (BUFR-era) keep them; otherwise the track is reconstructed from the winds over
-    a nominal ascent (:func:`pipeline.io.soundings.wyoming.sounding_from_levels`)."""
-    url = service_url(cfg, "wyoming")
-    try:
-        df = wyoming_endpoint(url, dl).request_data(pd.Timestamp(when).to_pydatetime(), station)
-    except NotFound:
-        return None
-    except (ValueError, KeyError) as err:  # pandas on an answer that is not the CSV
-        raise DataError(f"Wyoming {url}: not a TEXT:CSV ascent ({err})") from None
-    levels = {
-        "time": df["time"].to_numpy("datetime64[ns]"),
-        "latitude": df["latitude"].to_numpy(float),
-        "longitude": df["longitude"].to_numpy(float),
-        "pressure": df["pressure"].to_numpy(float) * 100.0,
-        "height": df["height"].to_numpy(float),
-        "temperature": df["temperature"].to_numpy(float) + ZERO_CELSIUS_K,
-        "direction": df["direction"].to_numpy(float),
-        "speed": df["speed"].to_numpy(float),
-    }
-    stamp = pd.Timestamp(when).strftime("%Y-%m-%d %H:%M:%S")
-    path = Path(f"sounding?type=TEXT:CSV&datetime={stamp}&id={station}")
-    return sounding_from_levels(path, station, levels, fmt="wyoming")
-
-
-def _nearest(soundings: list[Sounding], launch: np.datetime64, tolerance: np.timedelta64):
-    """The sounding released nearest ``launch``, if within ``tolerance``; else None."""
-    timed = [(s.launch_time, s) for s in soundings if s.launch_time is not None]
-    gaps = [abs(launch_time - launch) for launch_time, _ in timed]
-    if not gaps or min(gaps) > tolerance:
-        return None
-    return timed[int(np.argmin(gaps))][1]
-
-
-def synoptic_hours(launch: np.datetime64, tolerance: np.timedelta64) -> list[np.datetime64]:
-    """The synoptic hours whose ascents may be released within ``tolerance`` of ``launch``,
-    nearest first (the Wyoming requests of one day)."""
-    step = np.timedelta64(SYNOPTIC_STEP_H, "h")
-    day = launch.astype("datetime64[D]").astype("datetime64[ns]")
-    hours = day + step * np.arange(-4, 9)
-    hours = hours[np.abs(hours - launch) <= tolerance + RELEASE_BEFORE_NOMINAL]
-    return sorted(hours, key=lambda h: abs(h - launch))
-
-
-def _wyoming_day(cfg, station, launch, tolerance, dl: Downloader):
-    """The Wyoming ascent nearest ``launch`` within ``tolerance``: the synoptic hours of the
-    window asked nearest first; (sounding or None, number of requests answered "no data")."""
-    none = 0
-    for when in synoptic_hours(launch, tolerance):
-        s = wyoming_sounding(cfg, station, when, dl)
-        if s is None:
-            none += 1
-        elif abs(s.launch_time - launch) <= tolerance:
-            return s, none
-    return None, none
-
-
-def sounding_attrs(s: Sounding, source: str, cfg) -> dict:
-    """Global attributes of a fetched ascent's file (DESIGN 4.5: source URL, licence, time)."""
-    return {
-        "title": f"radiosonde ascent of station {s.station}",
-        "station": s.station,
-        "positions": s.positions,
-        "source": source,
-        "source_url": f"{service_url(cfg, source)}/{s.path}",
-        "licence": LICENCES[source],
-        "retrieved": pd.Timestamp.now("UTC").strftime("%Y-%m-%dT%H:%M:%SZ"),
-    }
-
-
-# ----------------------------------------------------------------------------- command
-
-
-def request_plan(cfg, station: str, todo) -> str:
-    """What fetching ``todo`` (launch times) will request, and the bytes where known (the
-    services publish no sizes, so only at download)."""
-    if cfg.fetch.soundings == "igra2":
-        return (
-            f"1 request, {service_url(cfg, 'igra2')}/{igra2_path(station)}: NCEI "
-            "serves one zip per station holding its whole record, downloaded whole (its size "
-            "is known when the download starts)"
-        )
-    tolerance = np.timedelta64(int(round(cfg.fetch.sounding_tolerance_h * 3600)), "s")
-    n = sum(len(synoptic_hours(t, tolerance)) for t in todo)
-    return (
-        f"at most {n} requests to {service_url(cfg, 'wyoming')} (the synoptic hours within the "
-        "tolerance, nearest first, until one has the ascent; one TEXT:CSV ascent each, size "
-        "known when it arrives)"
-    )
-
-
-def recent_misses(cfg, source: str, station: str, now_s: float) -> dict[str, dict]:
-    """The days the manifest remembers without an ascent of this source and station, asked
-    less than MISS_RETRY_S before ``now_s``: {day: {"why", "asked_utc"}}."""
-    record = read_manifest(cfg.out_dir)["stages"].get("fetch", {}).get("soundings", {})
+def recent_misses(recorded: dict, source: str, station: str, now_s: float) -> dict[str, dict]:
+    """The days the manifest's ``fetch`` entry (``recorded``) remembers without an ascent of
+    this source and station, asked less than MISS_RETRY_S before ``now_s``:
+    {day: {"why", "asked_utc"}}."""
+    record = recorded.get("soundings", {})
     if (record.get("source"), record.get("station")) != (source, station):
         return {}
     out = {}
@@ -268,50 +118,31 @@ def recent_misses(cfg, source: str, station: str, now_s: float) -> dict[str, dic
     return out
 
 
-def run(
-    cfg,
-    rep,
-    *,
-    days=None,
-    dry_run: bool = False,
-    jobs: int = 4,
-    downloader: Downloader | None = None,
-) -> list[Path]:
-    """Fetch the soundings of ``days`` (None = every history and campaign day) into the
-    folder of ``[data] soundings`` through ``downloader`` (default: a new one); the written
-    paths. ``dry_run`` prints the plan only (stdout). Records ``soundings`` in the
-    ``fetch`` entry of manifest.json."""
-    t_start = time.monotonic()
-    source, station = cfg.fetch.soundings, cfg.fetch.station.strip()
-    if source == "none":
-        rep.info("fetch: [fetch] soundings = none: no soundings fetched")
-        return []
-    if not station:
-        raise ConfigError(
-            f"{cfg.path}: [fetch] station: empty; expected the radiosonde station "
-            "(an IGRA2 id such as ITM00016560, or a WMO number for wyoming)"
-        )
-    if source == "wyoming":
-        try:
-            import siphon  # noqa: F401
-        except ImportError:
-            raise DataError(
-                "fetch soundings from wyoming needs siphon: install the `soundings` extra "
-                "(pip install 'balloon-pipeline[soundings]')"
-            ) from None
-    folder, _ = sounding_folder(cfg)
-    launches = launch_times(cfg, days)
-    tolerance = np.timedelta64(int(round(cfg.fetch.sounding_tolerance_h * 3600)), "s")
-    now = dt.datetime.now(dt.UTC).replace(microsecond=0)
-    recent = recent_misses(cfg, source, station, now.timestamp())
-    absent = [t for t in launches if not target_path(folder, station, t).is_file()]
-    todo = [t for t in absent if np.datetime_as_string(t, unit="D") not in recent]
-    present = len(launches) - len(absent)
-    waiting = len(absent) - len(todo)
-    (rep.result if dry_run else rep.info)(
-        f"fetch soundings ({source}, station {station}): {len(launches)} days, {present} "
-        f"present, {len(todo)} to fetch: {request_plan(cfg, station, todo) if todo else 'nothing'}"
-        f"; tolerance {cfg.fetch.sounding_tolerance_h:g} h; into {folder}"
+def still_needed(request: Request, recorded: dict, now_s: float) -> Request | None:
+    """The request for its days whose file is absent and that were not found without an
+    ascent less than MISS_RETRY_S ago; None when there are none."""
+    recent = recent_misses(recorded, request.source, request.station, now_s)
+    keep = [
+        i
+        for i, (path, t_s) in enumerate(zip(request.files, request.times_s, strict=True))
+        if not path.is_file() and day_of(t_s) not in recent
+    ]
+    return request.only(keep) if keep else None
+
+
+def plan_line(module, planned: list[Request], todo: list[Request], settings) -> str:
+    """The --dry-run line of a sounding source: days, present, to fetch (and what that asks
+    of the service, ``module.asks``), days waiting after a recent miss."""
+    files = [p for r in planned for p in r.files]
+    present = sum(p.is_file() for p in files)
+    fetching = sum(len(r.files) for r in todo)
+    waiting = len(files) - present - fetching
+    folder = files[0].parent if files else "-"
+    station = planned[0].station if planned else settings.station
+    return (
+        f"  {module.NAME}: soundings of station {station}: {len(files)} days, {present} "
+        f"present, {fetching} to fetch: {module.asks(todo) if todo else 'nothing'}"
+        f"; tolerance {settings.sounding_tolerance_h:g} h; into {folder}"
         + (
             f"; {waiting} days found without an ascent less than "
             f"{MISS_RETRY_S / 3600:g} h ago, asked again after that"
@@ -319,59 +150,99 @@ def run(
             else ""
         )
     )
-    if dry_run or not todo:
-        return []
-    remove_temporaries([target_path(folder, station, t) for t in todo], rep)
-    dl = downloader or Downloader()
-    found: dict[np.datetime64, Sounding] = {}
-    if source == "igra2":
-        ascents = igra2_soundings(cfg, station, dl)
-        for launch in todo:
-            s = _nearest(ascents, launch, tolerance)
-            if s is not None:
-                found[launch] = s
-    else:
-        with ThreadPoolExecutor(max_workers=max(1, int(jobs))) as pool:
-            answers = list(pool.map(lambda t: _wyoming_day(cfg, station, t, tolerance, dl), todo))
-        if all(a is None for a, _ in answers) and all(n > 0 for _, n in answers):
-            raise InputError(
-                f"[fetch] station {station!r}: the Wyoming service {cfg.fetch.wyoming_url} has "
-                f"no ascent of it on any of the {len(todo)} days (unknown station? expected a "
-                "WMO number such as 16560 or an ICAO id)"
-            )
-        found = {t: a for t, (a, _) in zip(todo, answers, strict=True) if a is not None}
-    written, missing = [], {}
-    folder.mkdir(parents=True, exist_ok=True)
-    for launch in todo:
-        day = np.datetime_as_string(launch, unit="D")
-        if launch not in found:
-            missing[day] = f"no ascent within {cfg.fetch.sounding_tolerance_h:g} h of the launch"
+
+
+# ----------------------------------------------------------------------------- fetch
+
+
+def nearest(soundings: list[Sounding], launch: np.datetime64, tolerance: np.timedelta64):
+    """The sounding released nearest ``launch``, if within ``tolerance``; else None."""
+    timed = [(s.launch_time, s) for s in soundings if s.launch_time is not None]
+    gaps = [abs(launch_time - launch) for launch_time, _ in timed]
+    if not gaps or min(gaps) > tolerance:
+        return None
+    return timed[int(np.argmin(gaps))][1]
+
+
+def no_ascent(request: Request) -> str:
+    """Why a day has no file: no ascent released within the tolerance of its launch."""
+    return f"no ascent within {request.tolerance_s / 3600:g} h of the launch"
+
+
+def write_ascents(
+    request: Request, found: list[Sounding | None], source_url, licence: str
+) -> dict[Path, str]:
+    """Write the ascent found for each file of ``request`` (``found`` in its order, None:
+    none within the tolerance) atomically, with ``source_url(sounding)`` and ``licence`` in
+    its attributes; the files not written and why."""
+    from pipeline.fetch.grib import NETCDF_LOCK
+
+    missing = {}
+    for path, t_s, s in zip(request.files, request.times_s, found, strict=True):
+        if s is None:
+            missing[path] = no_ascent(request)
             continue
-        s = found[launch]
         if s.track is None:
-            released = launch if s.launch_time is None else s.launch_time  # _nearest: not None
-            missing[day] = f"the {s.format} ascent of {np.datetime_as_string(released, 'm')} "
-            missing[day] += "has no elapsed times to place its levels"
+            released = launch_of(t_s) if s.launch_time is None else s.launch_time
+            missing[path] = (
+                f"the {s.format} ascent of {np.datetime_as_string(released, 'm')} has no "
+                "elapsed times to place its levels"
+            )
             continue
-        ds = sounding_dataset(s, sounding_attrs(s, source, cfg))
-        path = write_netcdf_atomic(ds, target_path(folder, station, launch))
-        rep.wrote(path)
-        written.append(path)
+        ds = sounding_dataset(s, sounding_attrs(s, request.source, source_url(s), licence))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with NETCDF_LOCK:
+            write_netcdf_atomic(ds, path)
+    return missing
+
+
+def sounding_attrs(s: Sounding, source: str, source_url: str, licence: str) -> dict:
+    """Global attributes of a fetched ascent's file (DESIGN 4.5: source URL, licence, time)."""
+    return {
+        "title": f"radiosonde ascent of station {s.station}",
+        "station": s.station,
+        "positions": s.positions,
+        "source": source,
+        "source_url": source_url,
+        "licence": licence,
+        "retrieved": pd.Timestamp.now("UTC").strftime("%Y-%m-%dT%H:%M:%SZ"),
+    }
+
+
+# ----------------------------------------------------------------------------- record
+
+
+def record(
+    rep,
+    source: str,
+    url: str,
+    planned: list[Request],
+    fetched: list[Request],
+    gaps: dict[str, str],
+    recorded: dict,
+    now: dt.datetime,
+    timing_s: float,
+) -> dict:
+    """After a download of ``fetched`` (of ``planned``): warn of the days without an ascent
+    and return the ``soundings`` record of the manifest's ``fetch`` entry, the misses with
+    the time they were asked (those still waiting kept)."""
+    station = planned[0].station
+    asked = [(path, t_s) for r in fetched for path, t_s in zip(r.files, r.times_s, strict=True)]
+    missing = {day_of(t_s): gaps[str(path)] for path, t_s in asked if str(path) in gaps}
     if missing:
         rep.warn(
-            f"fetch soundings: {len(missing)} of {len(todo)} days without an ascent: "
+            f"fetch soundings: {len(missing)} of {len(asked)} days without an ascent: "
             + ", ".join(f"{d} ({r})" for d, r in list(missing.items())[:10])
             + (" ..." if len(missing) > 10 else "")
         )
-    asked = now.isoformat()
-    record = {
+    recent = recent_misses(recorded, source, station, now.timestamp())
+    stamp = now.replace(microsecond=0).isoformat()
+    return {
         "source": source,
         "station": station,
-        "url": service_url(cfg, source),
-        "days": len(launches),
-        "fetched": len(written),
-        "missing": recent | {d: {"why": why, "asked_utc": asked} for d, why in missing.items()},
-        "timing_s": round(time.monotonic() - t_start, 3),
+        "url": url,
+        "days": sum(len(r.files) for r in planned),
+        "fetched": len(asked) - len(missing),
+        "missing": recent | {d: {"why": why, "asked_utc": stamp} for d, why in missing.items()},
+        "timing_s": round(timing_s, 3),
     }
-    update_manifest(cfg, "fetch", extra={"soundings": record})
-    return written

@@ -1,4 +1,4 @@
-"""`fetch --what soundings` (pipeline.fetch.soundings) through siphon against a local HTTP
+"""`fetch --what soundings` (pipeline.fetch.igra2, .wyoming) through siphon against a local HTTP
 server on 127.0.0.1 that serves the services' real response formats, written here: IGRA2 v2
 zipped station files at data/data-por/<id>-data.txt.zip (NCEI's layout and fixed-width
 format) and the University of Wyoming service's TEXT:CSV (the header and 404 text siphon's own
@@ -24,6 +24,8 @@ from pipeline.cli import main
 from pipeline.config import load_config
 from pipeline.constants import R_EARTH_M
 from pipeline.errors import ConfigError, InputError
+from pipeline.fetch.needs import needs_of
+from pipeline.fetch.session import fetch_needs
 from pipeline.io.soundings import read_soundings
 from pipeline.report import Reporter
 from tests.conftest import write_config
@@ -136,8 +138,11 @@ def server():
 
 
 def _cfg(tmp_path: Path, base: str, source: str, station: str, **sections):
+    """A config fetching the soundings of ``station`` from the test services; its launch
+    days are THREE_DAYS unless ``schedule`` says otherwise."""
     path = write_config(
         tmp_path / "c.toml",
+        schedule=THREE_DAYS | sections.pop("schedule", {}),
         data={"soundings": "soundings/*.nc"} | sections.pop("data", {}),
         fetch={
             "soundings": source,
@@ -152,17 +157,27 @@ def _cfg(tmp_path: Path, base: str, source: str, station: str, **sections):
     return load_config(path)
 
 
-DAYS = [np.datetime64(f"2005-01-0{d}") for d in (2, 3, 4)]
+THREE_DAYS = {  # the launch days 2, 3 (history) and 4 January 2005 (campaign)
+    "history_start": "2005-01-02",
+    "history_end": "2005-01-03",
+    "campaign_start": "2005-01-04",
+    "campaign_end": "2005-01-04",
+}
 
 
 def _rep():
     return Reporter(0, stream=io.StringIO())
 
 
+def _run(cfg, rep, day=None, dry_run=False, jobs=1):
+    """`fetch --what soundings` on the config's days (or ``day``): the written paths."""
+    return fetch_needs(cfg, rep, what=("soundings",), day=day, dry_run=dry_run, jobs=jobs)
+
+
 def test_igra2_nearest_ascent_per_day_and_missing_days(tmp_path, server):
     cfg = _cfg(tmp_path, server, "igra2", IGRA_ID)
     rep = _rep()
-    written = fetch_soundings.run(cfg, rep, days=DAYS, dry_run=False, jobs=2)
+    written = _run(cfg, rep, jobs=2)
     folder = tmp_path / "soundings"
     assert written == [folder / f"{IGRA_ID}_20050102.nc", folder / f"{IGRA_ID}_20050104.nc"]
     # 2005-01-03: the only ascent was released 11:15, 5.25 h from the 06 UTC launch
@@ -182,21 +197,22 @@ def test_igra2_nearest_ascent_per_day_and_missing_days(tmp_path, server):
     assert s4.launch_time == np.datetime64("2005-01-04T06:00", "ns")  # RELTIME 9999: nominal
     # idempotent: present days are neither fetched nor requested again
     _Handler.requests.clear()
-    assert fetch_soundings.run(cfg, _rep(), days=DAYS[:1] + DAYS[2:], dry_run=False, jobs=1) == []
+    for day in (dt.date(2005, 1, 2), dt.date(2005, 1, 4)):
+        assert _run(cfg, _rep(), day=day) == []
     assert _Handler.requests == []
 
 
 def test_igra2_unknown_station_is_one_line(tmp_path, server):
     cfg = _cfg(tmp_path, server, "igra2", "XXM00000000")
     with pytest.raises(InputError, match=r"station 'XXM00000000': no IGRA2 station file .*404"):
-        fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=False, jobs=1)
+        _run(cfg, _rep())
     assert not (tmp_path / "soundings").exists()
 
 
 def test_wyoming_measured_and_reconstructed_positions(tmp_path, server):
     cfg = _cfg(tmp_path, server, "wyoming", WMO)
     rep = _rep()
-    written = fetch_soundings.run(cfg, rep, days=DAYS, dry_run=False, jobs=2)
+    written = _run(cfg, rep, jobs=2)
     assert [p.name for p in written] == [f"{WMO}_20050102.nc", f"{WMO}_20050104.nc"]
     assert "2005-01-03" in rep.stream.getvalue()
     asked = [parse_qs(urlparse(r).query)["datetime"][0] for r in _Handler.requests]
@@ -217,9 +233,9 @@ def test_wyoming_measured_and_reconstructed_positions(tmp_path, server):
 def test_wyoming_unknown_station_and_dry_run(tmp_path, server, capsys):
     cfg = _cfg(tmp_path, server, "wyoming", "99999")
     with pytest.raises(InputError, match=r"station '99999': the Wyoming service .* no ascent"):
-        fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=False, jobs=2)
+        _run(cfg, _rep(), jobs=2)
     _Handler.requests.clear()
-    assert fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=True, jobs=2) == []
+    assert _run(cfg, _rep(), dry_run=True, jobs=2) == []
     plan = capsys.readouterr().out
     assert _Handler.requests == [] and "3 days, 0 present, 3 to fetch" in plan
     assert f"at most 3 requests to {server}/wsgi" in plan  # 06 UTC only: 00, 12 are 6 h off
@@ -231,7 +247,7 @@ def test_fetched_soundings_are_verified(tmp_path, server):
     from pipeline.stages import verify_sounding as vs
 
     cfg = _cfg(tmp_path, server, "igra2", IGRA_ID)
-    fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=False, jobs=1)
+    _run(cfg, _rep())
     written = vs.run(cfg.with_out(tmp_path / "out"), _rep(), wind="sounding")
     assert tmp_path / "out" / "verify" / f"{IGRA_ID}_20050102.csv" in written
     assert tmp_path / "out" / "verify" / "summary.csv" in written
@@ -241,10 +257,10 @@ def test_data_soundings_key(tmp_path):
     cfg = load_config(write_config(tmp_path / "c.toml"))
     assert cfg.data.soundings == ""
     with pytest.raises(ConfigError, match=r"\[data\] soundings: empty"):
-        fetch_soundings.sounding_folder(cfg)
+        fetch_soundings.sounding_folder(needs_of(cfg).soundings_pattern)
     bad = dataclasses.replace(cfg, data=dataclasses.replace(cfg.data, soundings="s/*.txt"))
     with pytest.raises(ConfigError, match="would not match the files fetch writes"):
-        fetch_soundings.sounding_folder(bad)
+        fetch_soundings.sounding_folder(needs_of(bad).soundings_pattern)
 
 
 # ----------------------------------------------------------------------------- the command
@@ -346,14 +362,14 @@ def test_a_day_without_an_ascent_is_asked_again_after_a_day(tmp_path, server):
     from pipeline.io.atomic import write_json_atomic
 
     cfg = _cfg(tmp_path, server, "igra2", IGRA_ID, output={"dir": str(tmp_path / "out")})
-    fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=False, jobs=1)
+    _run(cfg, _rep())
     miss = _manifest(tmp_path)["soundings"]["missing"]["2005-01-03"]
     assert miss["why"] == "no ascent within 3 h of the launch"
     asked = dt.datetime.fromisoformat(miss["asked_utc"])
     assert abs((dt.datetime.now(dt.UTC) - asked).total_seconds()) < 60
     _Handler.requests.clear()
     rep = _rep()
-    assert fetch_soundings.run(cfg, rep, days=DAYS, dry_run=False, jobs=1) == []
+    assert _run(cfg, rep) == []
     assert _Handler.requests == []
     assert "1 days found without an ascent less than 24 h ago" in rep.stream.getvalue()
     path = tmp_path / "out" / "manifest.json"
@@ -361,6 +377,6 @@ def test_a_day_without_an_ascent_is_asked_again_after_a_day(tmp_path, server):
     day_before = (asked - dt.timedelta(hours=25)).isoformat()
     manifest["stages"]["fetch"]["soundings"]["missing"]["2005-01-03"]["asked_utc"] = day_before
     write_json_atomic(path, manifest)
-    assert fetch_soundings.run(cfg, _rep(), days=DAYS, dry_run=False, jobs=1) == []
+    assert _run(cfg, _rep()) == []
     assert _Handler.requests == [f"/igra/data/data-por/{IGRA_ID}-data.txt.zip"]
     assert _manifest(tmp_path)["soundings"]["missing"]["2005-01-03"]["asked_utc"] > day_before
