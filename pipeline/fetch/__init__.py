@@ -5,8 +5,9 @@ URLs, messages, levels; no network) and ``fetch(request, downloader)`` (download
 write atomically), and its facts (KIND, UNIT, NEEDS_KEY, ...): :mod:`.gfs`,
 :mod:`.ecmwf_open` (GRIB messages by HTTP range on their inventories), :mod:`.arco` (the
 ERA5 zarr store), :mod:`.cds` (ERA5 through cdsapi), :mod:`.ncei`, :mod:`.ncei_analysis`
-and :mod:`.rda` (GFS cropped on THREDDS servers by NCSS). What to fetch comes from
+and :mod:`.rda` (GFS cropped on THREDDS servers by NCSS); the soundings' :mod:`.igra2`
+and :mod:`.wyoming` (what they share in :mod:`.soundings`). What to fetch comes from
 :mod:`pipeline.coverage` through :mod:`.needs`; :mod:`.holdings` checks what present files
-hold; :mod:`.download` does ranges, retries, back-off, progress; :mod:`.command` is the
-command.
+hold; :mod:`.download` does ranges, retries, back-off, progress; :mod:`.session` plans,
+says and downloads for the command.
 """

@@ -166,8 +166,8 @@ def fetch(request: Request, dl: Downloader) -> dict[Path, str]:
         except NotFound:
             continue
         answered = True
-        if abs(s.launch_time - launch) <= tolerance:
-            found = s
+        found = soundings.nearest([s], launch, tolerance)
+        if found is not None:
             break
     if not answered:
         raise NotFound(soundings.no_ascent(request))

@@ -12,6 +12,7 @@ import io
 import json
 import re
 import threading
+import time
 import zipfile
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
@@ -32,6 +33,7 @@ from tests.conftest import write_config
 from tests.io.test_soundings import _igra_raw_header, _igra_raw_level
 
 pytest.importorskip("siphon")
+from pipeline.fetch import igra2, wyoming  # noqa: E402
 from pipeline.fetch import soundings as fetch_soundings  # noqa: E402
 
 IGRA_ID = "ITM00016546"
@@ -89,13 +91,28 @@ WYOMING = {
 
 
 class _Handler(BaseHTTPRequestHandler):
-    """The two services; ``fail_first`` {path: n} answers 503 to the first n GETs of a path."""
+    """The two services; ``fail_first`` {path: n} answers 503 to the first n GETs of a path;
+    ``delay_s`` holds each answer that long, ``most_at_once`` counts the GETs in flight."""
 
     requests: list[str] = []
     fail_first: dict[str, int] = {}
+    delay_s = 0.0
+    at_once = most_at_once = 0
     lock = threading.Lock()
 
     def do_GET(self):  # noqa: N802 (http.server's name)
+        cls = type(self)
+        with self.lock:
+            cls.at_once += 1
+            cls.most_at_once = max(cls.most_at_once, cls.at_once)
+        try:
+            time.sleep(self.delay_s)
+            self._answer()
+        finally:
+            with self.lock:
+                cls.at_once -= 1
+
+    def _answer(self):
         url = urlparse(self.path)
         with self.lock:
             type(self).requests.append(self.path)
@@ -127,7 +144,7 @@ class _Handler(BaseHTTPRequestHandler):
 @pytest.fixture
 def server():
     """The two services on a free port of 127.0.0.1, stopped after the test."""
-    _Handler.requests, _Handler.fail_first = [], {}
+    _Handler.requests, _Handler.fail_first, _Handler.delay_s = [], {}, 0.0
     httpd = ThreadingHTTPServer(("127.0.0.1", 0), _Handler)
     thread = threading.Thread(target=httpd.serve_forever, daemon=True)
     thread.start()
@@ -380,3 +397,95 @@ def test_a_day_without_an_ascent_is_asked_again_after_a_day(tmp_path, server):
     assert _run(cfg, _rep()) == []
     assert _Handler.requests == [f"/igra/data/data-por/{IGRA_ID}-data.txt.zip"]
     assert _manifest(tmp_path)["soundings"]["missing"]["2005-01-03"]["asked_utc"] > day_before
+
+
+# ----------------------------------------------------------------------------- one downloader
+
+
+def test_dry_run_lists_the_sounding_source_like_the_others(tmp_path, server, capsys):
+    """`fetch --dry-run --json`: the sounding source with its kind, requests (one station zip;
+    one synoptic hour per day), files (one per day), bytes, days and no key; nothing asked."""
+    out = {"dir": str(tmp_path / "out")}
+    for source, station, requests, each in (
+        ("igra2", IGRA_ID, 1, igra2.ZIP_BYTES),
+        ("wyoming", WMO, 2, 2 * wyoming.CSV_BYTES),
+    ):
+        cfg = _cfg(tmp_path / source, server, source, station, output=out, **REAL)
+        assert _fetch(cfg, "--what", "soundings", "--dry-run", "--json") == 0
+        plan = json.loads(capsys.readouterr().out)
+        assert plan == {
+            "sources": [
+                {
+                    "source": source,
+                    "kind": "soundings",
+                    "requests": requests,
+                    "files": 2,
+                    "files_planned": 2,
+                    "estimated_bytes": each,
+                    "first_day": "2005-01-02",
+                    "last_day": "2005-01-04",
+                    "needs_key": False,
+                }
+            ],
+            "total_bytes": each,
+        }
+        assert _fetch(cfg, "--what", "soundings", "--dry-run") == 0
+        assert f"  {source}: soundings of station {station}: 2 days" in capsys.readouterr().out
+    assert _Handler.requests == []
+    assert not (tmp_path / "igra2" / "soundings").exists()
+
+
+def test_soundings_go_through_the_shared_downloader_with_jobs(
+    tmp_path, server, capsys, monkeypatch
+):
+    """Wyoming's days are requests of the one download: with --jobs 2 two days are asked at
+    once, with --jobs 1 one at a time, every GET by the session's one Downloader."""
+    from pipeline.fetch import session
+    from pipeline.fetch.download import Downloader
+
+    made: list[Downloader] = []
+
+    class Counted(Downloader):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            made.append(self)
+
+    monkeypatch.setattr(session, "Downloader", Counted)
+    _Handler.delay_s = 0.3  # long enough for a second request to overlap the first
+    for jobs, overlap in (("2", 2), ("1", 1)):
+        folder = tmp_path / jobs
+        cfg = _cfg(folder, server, "wyoming", WMO, output={"dir": str(folder / "out")}, **REAL)
+        made.clear()
+        _Handler.requests, _Handler.most_at_once = [], 0
+        assert _fetch(cfg, "--what", "soundings", "--jobs", jobs, "-q") == 0
+        assert _Handler.most_at_once == overlap and len(_Handler.requests) == 2
+        (dl,) = made
+        assert dl.requests == 2 and dl.bytes_read == sum(len(b.encode()) for b in WYOMING.values())
+        assert sorted(p.name for p in (folder / "soundings").iterdir()) == [
+            f"{WMO}_20050102.nc",
+            f"{WMO}_20050104.nc",
+        ]
+
+
+def test_an_igra2_request_keeps_the_days_already_published(tmp_path, server):
+    """The station zip's request at a time between two launch days: only the first day's
+    file is asked for (an ascent is in the zip within two days), the other is not yet."""
+    from pipeline.fetch import session
+
+    cfg = _cfg(tmp_path, server, "igra2", IGRA_ID, **REAL)
+    plans = session.plan_all(cfg, needs_of(cfg), ("soundings",))
+    (req,) = plans["igra2"]
+    assert [p.name for p in req.files] == [f"{IGRA_ID}_20050102.nc", f"{IGRA_ID}_20050104.nc"]
+    now_s = dt.datetime(2005, 1, 5, tzinfo=dt.UTC).timestamp()
+    (kept,), late = session.usable_now([req], cfg, now_s)
+    assert late == 1 and kept.files == req.files[:1] and kept.urls == req.urls
+
+
+def test_sounding_sources_declare_their_facts():
+    from pipeline.fetch import session
+
+    for name in session.SOUNDING_SOURCES:
+        module = session.source_module(name)
+        assert module.NAME == name and module.KIND == "soundings" and module.UNIT
+        assert module.NEEDS_KEY is False and module.LATENCY_S > 0 and module.LICENCE
+        assert session.source_of("soundings", name) == name
