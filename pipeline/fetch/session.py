@@ -123,9 +123,14 @@ def check_published(plans: dict[str, list[Request]], cfg, now_s: float) -> None:
                 what = f"run {iso(first.times_s[0])}"
                 why = f"a run is usable {cfg.fetch.dissemination_delay_h:g} h after its init"
             else:
-                days = source_module(name).LATENCY_S / 86_400.0
+                latency_s = source_module(name).LATENCY_S
+                behind = (
+                    f"{latency_s / 86_400.0:g} days"
+                    if latency_s >= 86_400.0
+                    else f"{latency_s / 3600.0:g} h"
+                )
                 what = f"{first.kind} {iso(max(first.times_s))}"
-                why = f"{name} is {days:g} days behind"
+                why = f"{name} is {behind} behind"
             raise DataError(
                 f"{name}: {what} is not in the archive yet (from {iso(available_at(first, cfg))}"
                 f": {why}); `nightly --fetch` takes what exists"
