@@ -35,12 +35,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from pipeline.atmosphere.snapshots import VARIABLES, load_snapshots
 from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.constants import R_DRY_AIR_J_KG_K
 from pipeline.errors import DataError
 from pipeline.timeaxis import step_seconds, to_datetime64, to_seconds
-
-_VARIABLES = ("u", "v", "t", "zg")
 
 
 class FieldSample(NamedTuple):
@@ -62,10 +61,10 @@ class FieldSample(NamedTuple):
 
 def _canonical(ds, what: str):
     """Check variables and dims; sort lat ascending, lon into [-180, 180), levels bottom-up."""
-    missing = [v for v in _VARIABLES if v not in ds.variables]
+    missing = [v for v in VARIABLES if v not in ds.variables]
     if missing:
         raise DataError(
-            f"{what}: dataset needs variables {', '.join(_VARIABLES)}; "
+            f"{what}: dataset needs variables {', '.join(VARIABLES)}; "
             f"missing {', '.join(missing)} (found: {', '.join(sorted(map(str, ds.data_vars)))})"
         )
     for dim in ("level", "lat", "lon"):
@@ -81,43 +80,6 @@ def _canonical(ds, what: str):
             f"{what}: need at least 2 levels, latitudes and longitudes; got {dict(ds.sizes)}"
         )
     return ds
-
-
-def _load(ds, dims: tuple[str, ...], **indexers) -> dict[str, np.ndarray]:
-    """u, v, t, zg at the snapshots ``indexers`` (dim -> integer positions, one per snapshot,
-    taken pointwise) as float32 arrays (snapshot, *dims).
-
-    One variable and one stored (dask) chunk along the first indexed dim at a time, keeping
-    only the snapshots asked for: dask reads whole chunks (a month of forecasts is 31 MB a
-    variable in float64), so the peak is one chunk, not every chunk a block touches.
-    """
-    import dask
-    import xarray as xr
-
-    lead = next(iter(indexers))
-    picks = {d: np.asarray(i, dtype=np.int64) for d, i in indexers.items()}
-    out = {}
-    try:
-        with dask.config.set(scheduler="synchronous"):
-            for name in _VARIABLES:
-                var = ds[name]
-                sizes = var.chunksizes.get(lead) if var.chunks is not None else None
-                bounds = np.cumsum([0, *sizes]) if sizes else np.array([0, var.sizes[lead]])
-                chunk_of = np.searchsorted(bounds, picks[lead], side="right") - 1
-                values = np.empty((chunk_of.size, *(var.sizes[d] for d in dims)), np.float32)
-                for chunk in np.unique(chunk_of):
-                    here = np.flatnonzero(chunk_of == chunk)
-                    sel = {d: xr.DataArray(i[here], dims="snapshot") for d, i in picks.items()}
-                    sub = var.isel(sel).transpose("snapshot", *dims)
-                    values[here] = sub.values
-                out[name] = values
-    except (OSError, RuntimeError, ValueError) as err:  # the netCDF library's read errors
-        where = ds.attrs.get("source_files", "input data")
-        raise DataError(
-            f"{where}: cannot read the values ({type(err).__name__}: {err}); "
-            "is a file truncated or corrupt? `balloon-pipeline inspect` checks each file"
-        ) from None
-    return out
 
 
 class _PressureLevelField:
@@ -401,7 +363,7 @@ _FORECAST_DIMS = ("init", "step", "level", "lat", "lon")
 def _gather_runs(ds, dims: tuple[str, ...], index: np.ndarray) -> dict[str, np.ndarray]:
     """Load the snapshots ``index`` (run, S) along ``dims[0]``: arrays (run, S, *dims[1:])."""
     uniq, inverse = np.unique(index, return_inverse=True)
-    data = _load(ds, dims[1:], **{dims[0]: uniq})
+    data = load_snapshots(ds, dims[1:], **{dims[0]: uniq})
     inverse = inverse.reshape(index.shape)
     return {k: a[inverse] for k, a in data.items()}
 
@@ -496,7 +458,8 @@ class ForecastField(_PressureLevelField):
         # Each (init, step) snapshot a run needs, loaded once, then numpy indexing.
         snapshot = pos[:, None] * step_all.size + index
         uniq, inverse = np.unique(snapshot, return_inverse=True)
-        data = _load(ds, _FORECAST_DIMS[2:], init=uniq // step_all.size, step=uniq % step_all.size)
+        init_i, step_i = np.divmod(uniq, step_all.size)
+        data = load_snapshots(ds, _FORECAST_DIMS[2:], init=init_i, step=step_i)
         arrays = {k: a[inverse.reshape(index.shape)] for k, a in data.items()}
         times_s = init_s[:, None] + step_all[index]
         span = np.stack([times_s[:, 0], times_s[np.arange(counts.size), counts - 1]], -1)

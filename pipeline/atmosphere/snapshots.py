@@ -1,0 +1,108 @@
+"""Snapshots of a canonical dataset as float32 arrays, each stored chunk decoded once.
+
+A field (:mod:`pipeline.atmosphere.wind_field`) needs a few snapshots of u, v, t and zg per
+launch; the stored (dask) chunks along the time or init axis hold a month or so of them, and
+dask reads and decodes a whole chunk to give any part of it. The blocks of a stage walk the
+days in order, and the sounding, actual and forecast fields of a block, the blocks of one
+month and the hours of a launch window all ask for the same chunks: each chunk is decoded
+once into float32 and kept, the least recently used dropped beyond :data:`CACHE_BYTES`.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+
+import numpy as np
+
+from pipeline.errors import DataError
+
+VARIABLES = ("u", "v", "t", "zg")
+CACHE_BYTES = 192 * 2**20
+"""Decoded chunks kept per process [bytes] (float32; a month of hourly analyses on an
+18 x 18 x 16 grid is 6.4 MB a variable, of twice-daily forecasts with 12 steps 15 MB)."""
+
+
+class _ChunkCache:
+    """Decoded chunks by (dask name, first, stop), least recently used dropped first."""
+
+    def __init__(self, max_bytes: int):
+        self.max_bytes = max_bytes
+        self._chunks: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        self._bytes = 0
+        self._lock = threading.Lock()
+
+    def get(self, key: tuple, compute) -> np.ndarray:
+        """The chunk ``key``, from ``compute()`` the first time (one thread at a time: the
+        netCDF library reads one file at a time anyway)."""
+        with self._lock:
+            hit = self._chunks.get(key)
+            if hit is not None:
+                self._chunks.move_to_end(key)
+                return hit
+            values = compute()
+            self._chunks[key] = values
+            self._bytes += values.nbytes
+            while self._bytes > self.max_bytes and len(self._chunks) > 1:
+                _, old = self._chunks.popitem(last=False)
+                self._bytes -= old.nbytes
+            return values
+
+
+_CACHE = _ChunkCache(CACHE_BYTES)
+
+
+def _chunk_bounds(var, dim: str) -> np.ndarray:
+    """Positions where the stored chunks of ``var`` along ``dim`` start, and its length."""
+    sizes = var.chunksizes.get(dim) if var.chunks is not None else None
+    return np.cumsum([0, *sizes]) if sizes else np.array([0, var.sizes[dim]])
+
+
+def load_snapshots(ds, dims: tuple[str, ...], **indexers) -> dict[str, np.ndarray]:
+    """u, v, t, zg at the snapshots ``indexers`` (dim -> integer positions, one per snapshot,
+    taken pointwise; the first dim is the chunked one) as float32 arrays (snapshot, *dims).
+
+    Each stored chunk along the first dim is decoded once per process (the module's cache);
+    a variable without dask chunks (in memory) is indexed as it is.
+    """
+    import dask
+
+    lead = next(iter(indexers))
+    picks = {d: np.asarray(i, dtype=np.int64) for d, i in indexers.items()}
+    rest = [d for d in indexers if d != lead]
+    try:
+        with dask.config.set(scheduler="synchronous"):
+            return _gather(ds, dims, lead, picks, rest)
+    except (OSError, RuntimeError, ValueError) as err:  # the netCDF library's read errors
+        where = ds.attrs.get("source_files", "input data")
+        raise DataError(
+            f"{where}: cannot read the values ({type(err).__name__}: {err}); "
+            "is a file truncated or corrupt? `balloon-pipeline inspect` checks each file"
+        ) from None
+
+
+def _decoded(var, name: str, lead: str, lo: int, hi: int) -> np.ndarray:
+    """Positions lo..hi-1 of ``var`` along ``lead`` as float32, once per stored chunk."""
+
+    def read() -> np.ndarray:
+        return np.asarray(var.isel({lead: slice(lo, hi)}).values, dtype=np.float32)
+
+    if var.chunks is None:
+        return read()
+    return _CACHE.get((var.data.name, name, lo, hi), read)
+
+
+def _gather(ds, dims, lead, picks, rest) -> dict[str, np.ndarray]:
+    out = {}
+    for name in VARIABLES:
+        var = ds[name].transpose(*picks, *dims)
+        bounds = _chunk_bounds(var, lead)
+        chunk_of = np.searchsorted(bounds, picks[lead], side="right") - 1
+        values = np.empty((chunk_of.size, *(var.sizes[d] for d in dims)), np.float32)
+        for chunk in np.unique(chunk_of):
+            lo, hi = int(bounds[chunk]), int(bounds[chunk + 1])
+            block = _decoded(var, name, lead, lo, hi)
+            here = np.flatnonzero(chunk_of == chunk)
+            values[here] = block[(picks[lead][here] - lo, *(picks[d][here] for d in rest))]
+        out[name] = values
+    return out
