@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as dt
+import fcntl
 import io
 import os
 import subprocess
@@ -75,10 +76,64 @@ def run_main(*args: str) -> subprocess.CompletedProcess:
     )
 
 
+def run_forked(
+    *args: str, log_dir: Path, cwd: Path | None = None, env: dict | None = None, timeout=600
+) -> subprocess.CompletedProcess:
+    """``balloon-pipeline ARGS`` in a process of its own forked from a forkserver that has
+    imported the pipeline (:class:`tests.paused_cli.CliProcess`): the exit status, stdout and
+    stderr of a real process, as :func:`run_cli` gives, without an interpreter start. Its
+    output files go to ``log_dir``."""
+    from tests.paused_cli import CliProcess
+
+    proc = CliProcess(*args, log_dir=log_dir, env=env, cwd=cwd or ROOT)
+    code = proc.wait(timeout)
+    return subprocess.CompletedProcess(["balloon-pipeline", *args], code, proc.stdout, proc.stderr)
+
+
 @pytest.fixture
-def cli():
-    """The CLI runner as a fixture: ``cli("build-db", "--config", path)``."""
-    return run_cli
+def cli(tmp_path_factory):
+    """The CLI in a process of its own, as a fixture: ``cli("build-db", "--config", path)``
+    (:func:`run_forked`; :func:`run_cli` starts ``python -m pipeline`` itself)."""
+    logs = tmp_path_factory.mktemp("cli")
+
+    def run(*args: str, cwd: Path | None = None, env: dict | None = None, timeout=600):
+        return run_forked(*args, log_dir=logs, cwd=cwd, env=env, timeout=timeout)
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def local_cluster():
+    """A dask.distributed LocalCluster on 127.0.0.1 (two worker processes, one thread each),
+    started once per xdist worker: the tests that use it share the xdist group
+    "dask_cluster" (mark them with it), so it starts once per run."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
+    ) as cluster:
+        yield cluster
+
+
+def shared_folder(tmp_path_factory, name: str, build) -> Path:
+    """A folder ``build(folder)`` fills once per test run: under the run's base temporary
+    folder, which the pytest-xdist workers share, behind a file lock (one worker builds, the
+    others wait for it and read). Tests must not write into it."""
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):  # basetemp is the worker's: share the run's
+        base = base.parent
+    folder = base / f"shared-{name}"
+    done = folder / ".built"
+    with open(base / f"shared-{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file is closed
+        if not done.exists():
+            if folder.exists():  # a build that failed in another worker: start again
+                import shutil
+
+                shutil.rmtree(folder)
+            folder.mkdir()
+            build(folder)
+            done.touch()
+    return folder
 
 
 VERIFY_CSV_COLUMNS = (

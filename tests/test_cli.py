@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pipeline.cli import build_parser
 from pipeline.stages.registry import STAGES, load_stage
+from tests.conftest import run_cli
 
 CONTRACT = {
     "synth",
@@ -34,12 +35,14 @@ def test_common_options_parse():
     assert args.schedule == [85.0, 579.0]
 
 
-def test_usage_errors_exit_2_one_line(cli):
+def test_usage_errors_exit_2_one_line():
+    """Through ``python -m pipeline`` itself (the other exit-status tests fork the CLI)."""
+    done = {}
     for argv in (["optimize", "--config", "c.toml", "--day", "20-01-2007"], ["launch"], []):
-        proc = cli(*argv)
+        done[tuple(argv)] = proc = run_cli(*argv)
         assert proc.returncode == 2, argv
         assert "Traceback" not in proc.stderr
-    proc = cli("optimize", "--config", "c.toml", "--day", "20-01-2007")
+    proc = done[("optimize", "--config", "c.toml", "--day", "20-01-2007")]
     assert "expected a date YYYY-MM-DD" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as dt
+import functools
 import http.server
 import json
 import threading
@@ -53,19 +54,28 @@ def padded(ds: xr.Dataset) -> xr.Dataset:
     return ds.reindex(lat=new_lat, lon=new_lon, method="nearest")
 
 
-def tiny_forecast() -> xr.Dataset:
-    fc = open_forecast(str(TINY / "forecast_*.nc")).load()
-    return fc.assign_coords(init=fc["init"].values + SHIFT)
-
-
-def tiny_analysis() -> xr.Dataset:
+@functools.cache
+def _tiny(kind: str) -> xr.Dataset:
+    if kind == "forecast":
+        fc = open_forecast(str(TINY / "forecast_*.nc")).load()
+        return fc.assign_coords(init=fc["init"].values + SHIFT)
     an = open_analysis(str(TINY / "analysis_*.nc")).load()
     return an.assign_coords(time=an["time"].values + SHIFT)
 
 
+def tiny_forecast() -> xr.Dataset:
+    """The tiny world's forecasts, shifted (read once per process; a copy each call)."""
+    return _tiny("forecast").copy(deep=True)
+
+
+def tiny_analysis() -> xr.Dataset:
+    """The tiny world's analyses, shifted (read once per process; a copy each call)."""
+    return _tiny("analysis").copy(deep=True)
+
+
 class GribWriter:
-    """GRIB2 messages (regular lat-lon, north to south, 16-bit simple packing) cloned from
-    one template per variable and level (ecCodes key setting is the slow part)."""
+    """GRIB2 messages (regular lat-lon, north to south, 16-bit simple packing) from one
+    template per variable and level (ecCodes key setting is the slow part)."""
 
     def __init__(self, lat, lon):
         self.lat, self.lon, self.templates = lat, lon, {}
@@ -98,17 +108,18 @@ class GribWriter:
         return self.templates[key]
 
     def message(self, values, short_name, level_hpa, init, step_h) -> bytes:
+        """One message: the template's date, time, step and values set in place (every
+        message sets all four, so none carries over; a clone per message was most of the
+        time of writing an archive)."""
         import eccodes
 
-        h = eccodes.codes_clone(self._template(short_name, level_hpa))
+        h = self._template(short_name, level_hpa)
         t = init.astype("datetime64[s]").astype(dt.datetime)
         eccodes.codes_set(h, "dataDate", int(t.strftime("%Y%m%d")))
         eccodes.codes_set(h, "dataTime", int(t.strftime("%H%M")))
         eccodes.codes_set(h, "step", int(step_h))
         eccodes.codes_set_values(h, np.asarray(values, dtype=float)[::-1].ravel())
-        msg = eccodes.codes_get_message(h)
-        eccodes.codes_release(h)
-        return msg
+        return eccodes.codes_get_message(h)
 
 
 GFS_NAMES = {"u": "UGRD", "v": "VGRD", "t": "TMP", "gh": "HGT"}
@@ -195,6 +206,16 @@ def write_zarr(path: Path, an: xr.Dataset, levels_hpa) -> Path:
     ds = ds.chunk({"time": 1, "level": -1, "latitude": -1, "longitude": -1})
     ds.to_zarr(path, mode="w", consolidated=True, zarr_format=2)
     return path
+
+
+def shared_zarr(tmp_path_factory, levels_hpa) -> Path:
+    """:func:`write_zarr` of the shifted tiny analyses on ``levels_hpa``, written once per
+    test run for every module and xdist worker (:func:`tests.conftest.shared_folder`)."""
+    from tests.conftest import shared_folder
+
+    name = "arco-" + "-".join(f"{p:g}" for p in levels_hpa)
+    build = lambda folder: write_zarr(folder / "arco.zarr", tiny_analysis(), levels_hpa)  # noqa: E731
+    return shared_folder(tmp_path_factory, name, build) / "arco.zarr"
 
 
 class ArchiveHandler(http.server.SimpleHTTPRequestHandler):

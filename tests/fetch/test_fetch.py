@@ -6,9 +6,6 @@ from __future__ import annotations
 import dataclasses
 import datetime as dt
 import json
-import os
-import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -29,11 +26,12 @@ from tests.conftest import ROOT, assert_same_trajectories, tiny_config
 from tests.fetch.fetch_servers import (
     SHIFT,
     serve,
+    shared_zarr,
     tiny_analysis,
     tiny_forecast,
     write_archive,
-    write_zarr,
 )
+from tests.paused_cli import CliProcess
 
 DAYS = {  # a few of the tiny world's days (2005), shifted by 20 years into the archives' spans
     "history_start": dt.date(2025, 1, 10),
@@ -74,14 +72,14 @@ pytestmark = [pytest.mark.usefixtures("quick_backoff"), pytest.mark.xdist_group(
 
 @pytest.fixture(scope="module")
 def archive(tmp_path_factory):
-    """The test archives: GFS files for the plan's runs, and the zarr store (once)."""
+    """The test archives: GFS files for the plan's runs, and the zarr store (once; its
+    path is the fourth item)."""
     root = tmp_path_factory.mktemp("archive")
     with serve(root) as (srv, url):
         cfg = load_config(fetch_config(root / "probe", url))
         runs = needs_of(cfg).forecast_runs(gfs.INIT_HOURS_UTC, gfs.STEP_S)
         write_archive(root / "gfs", tiny_forecast(), "gfs", GFS_LEVELS, runs)
-        write_zarr(root / "arco.zarr", tiny_analysis(), ERA5_LEVELS)
-        yield root, srv, url
+        yield root, srv, url, shared_zarr(tmp_path_factory, ERA5_LEVELS)
 
 
 def test_gfs_grids_name_their_files_and_cost():
@@ -133,8 +131,8 @@ def test_plan_is_the_coverage_rule():
 def test_fetch_gives_the_tiny_worlds_trajectories(archive, tmp_path, capsys):
     """GFS messages by range + arco, cropped, 503s retried; build-db on the fetched files
     equals build-db on the tiny world's own files; a second fetch downloads nothing."""
-    root, srv, url = archive
-    cfg_path = fetch_config(tmp_path, url, root / "arco.zarr")
+    root, srv, url, arco = archive
+    cfg_path = fetch_config(tmp_path, url, arco)
     srv.fail_first.update({"f066": 2, "f009.idx": 1})
     srv.log.clear()
     assert main(["fetch", "--config", str(cfg_path), "--jobs", "3", "-q"]) == 0
@@ -169,7 +167,7 @@ def test_fetch_gives_the_tiny_worlds_trajectories(archive, tmp_path, capsys):
 
 
 def test_404_is_one_line_and_exit_2(archive, tmp_path, capsys):
-    root, srv, url = archive
+    root, srv, url, arco = archive
     cfg = fetch_config(tmp_path, url, fetch={"gfs_url": f"{url}/nowhere"})
     assert main(["fetch", "--config", str(cfg), "--what", "forecast", "-q"]) == 2
     err = capsys.readouterr().err.strip()
@@ -189,8 +187,8 @@ def test_unreachable_host_and_bad_what(tmp_path, capsys):
 
 
 def test_dry_run_states_the_plan_and_changes_nothing(archive, tmp_path, capsys):
-    root, srv, url = archive
-    cfg = fetch_config(tmp_path, url, root / "arco.zarr")
+    root, srv, url, arco = archive
+    cfg = fetch_config(tmp_path, url, arco)
     srv.log.clear()
     assert main(["fetch", "--config", str(cfg), "--dry-run"]) == 0
     out = capsys.readouterr().out
@@ -203,28 +201,17 @@ def test_dry_run_states_the_plan_and_changes_nothing(archive, tmp_path, capsys):
 def test_killed_fetch_resumes_to_the_same_files(archive, tmp_path):
     """SIGKILL midway leaves no partial file in place; the next run completes it, with the
     values and attributes (but the retrieval time) of an uninterrupted fetch."""
-    root, srv, url = archive
+    root, srv, url, arco = archive
     one_day = ["--what", "forecast", "--day", "2025-01-13"]  # 6 runs, 12 GRIB files
     with serve(root, delay_s=0.2) as (_slow, slow_url):
         cfg = fetch_config(tmp_path / "killed", slow_url)
-        args = [
-            sys.executable,
-            "-m",
-            "pipeline",
-            "fetch",
-            "--config",
-            str(cfg),
-            *one_day,
-            "--jobs",
-            "2",
-            "-q",
-        ]
-        proc = subprocess.Popen(args, env=os.environ | {"PYTHONPATH": str(ROOT)})
+        args = ["fetch", "--config", str(cfg), *one_day, "--jobs", "2", "-q"]
+        proc = CliProcess(*args, log_dir=tmp_path / "logs")  # a process of its own
         data = tmp_path / "killed" / "data"
         deadline = time.monotonic() + 60
         while len(list(data.glob("*.nc"))) < 2 and time.monotonic() < deadline:
             time.sleep(0.05)
-        os.kill(proc.pid, signal.SIGKILL)
+        proc.kill()
         proc.wait()
         partial = sorted(data.glob("*.nc"))
         for f in partial:  # every file in place is complete
@@ -251,7 +238,7 @@ def test_killed_fetch_resumes_to_the_same_files(archive, tmp_path):
 def test_ecmwf_open_values_are_the_tiny_worlds(archive, tmp_path):
     """ECMWF open-data layout and .index: the fetched run holds the tiny world's values on
     the 13 levels to 50 hPa (top lowered to 20 km, below the 50 hPa level)."""
-    root, srv, url = archive
+    root, srv, url, arco = archive
     day = dt.date(2025, 2, 1)
     cfg_path = fetch_config(
         tmp_path,
@@ -350,9 +337,9 @@ def test_nightly_fetch_then_decisions_for_the_day(archive, tmp_path, capsys):
     the rest and fills in the outcome without changing the decisions issued."""
     import pandas as pd
 
-    root, srv, url = archive
+    root, srv, url, arco = archive
     few = {"history_start": dt.date(2025, 1, 12), "campaign_start": dt.date(2025, 2, 2)}
-    cfg = fetch_config(tmp_path, url, root / "arco.zarr", schedule=few)
+    cfg = fetch_config(tmp_path, url, arco, schedule=few)
     day = dt.date(2025, 2, 2)
     now = dt.datetime(2025, 2, 1, 20, tzinfo=dt.UTC)
     written = session.fetch_usable(load_config(cfg), Reporter(-1), day, now=now)

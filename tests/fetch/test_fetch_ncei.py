@@ -5,10 +5,6 @@ before they become files, holdings checked before a fetch, the files the stages 
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -22,22 +18,25 @@ from pipeline.fetch import ncei, ncei_analysis, session
 from pipeline.fetch.download import Downloader, retry_after_s
 from pipeline.fetch.needs import needs_of
 from pipeline.report import Reporter
-from tests.conftest import ROOT, assert_same_trajectories, tiny_config
-from tests.fetch.fetch_servers import SHIFT, tiny_analysis, tiny_forecast, write_zarr
+from tests.conftest import assert_same_trajectories, tiny_config
+from tests.fetch.fetch_servers import SHIFT, shared_zarr, tiny_analysis, tiny_forecast
 from tests.fetch.ncss_server import Archive, serve_ncss
 from tests.fetch.test_fetch import DAYS, ERA5_LEVELS, fetch_config
+from tests.paused_cli import CliProcess
 
 pytestmark = pytest.mark.usefixtures("quick_backoff")
+
+THREDDS = pytest.mark.xdist_group("thredds")
+"""The tests of :func:`thredds` stay on one xdist worker: the fixture runs once."""
 
 
 @pytest.fixture(scope="module")
 def thredds(tmp_path_factory):
     """The NCSS server of the shifted tiny world, and an ARCO-like store of its analyses."""
-    root = tmp_path_factory.mktemp("thredds")
-    write_zarr(root / "arco.zarr", tiny_analysis(), ERA5_LEVELS)
+    arco = shared_zarr(tmp_path_factory, ERA5_LEVELS)
     archive = Archive(tiny_forecast(), tiny_analysis())
     with serve_ncss(archive) as (srv, url):
-        yield archive, srv, url, root / "arco.zarr"
+        yield archive, srv, url, arco
 
 
 def ncei_config(folder: Path, url: str, arco: Path, **sections) -> Path:
@@ -100,6 +99,7 @@ def test_retry_after_and_checked_answers():
         ncei.check_netcdf(b"<html><body>Error</body></html>")
 
 
+@THREDDS
 def test_fetched_forecasts_give_the_tiny_worlds_trajectories(thredds, tmp_path, capsys):
     """Through 404 fallbacks, a 503 with Retry-After, an HTML page with status 200, a cut
     transfer and a truncated file (all retried, none written): build-db on the fetched
@@ -165,6 +165,7 @@ def test_fetched_forecasts_give_the_tiny_worlds_trajectories(thredds, tmp_path, 
     assert_same_trajectories(tmp_path / "out", tmp_path / "tiny" / "out", SHIFT, atol_deg=2e-5)
 
 
+@THREDDS
 def test_dry_run_sends_nothing_and_counts_requests(thredds, tmp_path, capsys):
     archive, srv, url, arco = thredds
     cfg_path = ncei_config(tmp_path, url, arco, fetch={"analysis": "ncei"})
@@ -180,6 +181,7 @@ def test_dry_run_sends_nothing_and_counts_requests(thredds, tmp_path, capsys):
     assert "ncei-analysis: 6 files (0 present, 6 to fetch), 18 requests" in capsys.readouterr().out
 
 
+@THREDDS
 def test_analyses_six_hourly_from_the_other_spelling(thredds, tmp_path):
     """Analyses at 00, 06 and 12 UTC from ``/ncss/`` (the server has no ``/ncss/grid/`` for
     them), ``gfsanl_4`` names in the old tree: the tiny world's values, in ERA5 conventions."""
@@ -209,6 +211,7 @@ def test_analyses_six_hourly_from_the_other_spelling(thredds, tmp_path):
         )
 
 
+@THREDDS
 def test_more_need_fetches_only_what_is_missing(thredds, tmp_path):
     """Files holding the first step of each run only (as a config with a shorter flight
     leaves them): the next fetch asks for the missing steps alone, and its files equal a
@@ -231,6 +234,7 @@ def test_more_need_fetches_only_what_is_missing(thredds, tmp_path):
     assert_same_files(tmp_path / "a" / "data", tmp_path / "b" / "data", exact=False)
 
 
+@THREDDS
 def test_a_run_the_archive_lacks_is_a_listed_gap(thredds, tmp_path, capsys):
     """The tiny world's last run is 2025-02-05 00 UTC: of the day after, the runs fc-06 and
     fc-18 are gaps, listed; the others are written."""
@@ -261,15 +265,12 @@ def test_killed_fetch_resumes_to_identical_files(tmp_path):
     one_day = ["--what", "forecast", "--day", "2025-01-13", "--jobs", "2", "-q"]
     with serve_ncss(Archive(tiny_forecast(), tiny_analysis()), delay_s=0.15) as (srv, url):
         cfg = ncei_config(tmp_path / "killed", url, tmp_path / "no.zarr")
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "pipeline", "fetch", "--config", str(cfg), *one_day],
-            env=os.environ | {"PYTHONPATH": str(ROOT)},
-        )
+        proc = CliProcess("fetch", "--config", str(cfg), *one_day, log_dir=tmp_path / "logs")
         data = tmp_path / "killed" / "data"
         deadline = time.monotonic() + 60
         while len(list(data.glob("*.nc"))) < 2 and time.monotonic() < deadline:
             time.sleep(0.05)
-        os.kill(proc.pid, signal.SIGKILL)
+        proc.kill()
         proc.wait()
         partial = sorted(data.glob("*.nc"))
         assert 0 < len(partial) < 6

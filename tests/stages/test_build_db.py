@@ -189,17 +189,14 @@ def test_rerun_computes_only_new_days(tmp_path, world):
 
 
 @pytest.mark.slow
-def test_local_cluster_gives_the_in_process_result(tmp_path, world, monkeypatch):
-    distributed = pytest.importorskip("distributed")
+@pytest.mark.xdist_group("dask_cluster")
+def test_local_cluster_gives_the_in_process_result(tmp_path, world, monkeypatch, local_cluster):
     monkeypatch.setattr(build_db, "BLOCK_DAYS", 2)  # three tasks over two workers
     cfg = _cfg(tmp_path, world)
     build_db.run(cfg, Reporter(-1))
     local = _open(cfg)
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
-    ) as cluster:
-        cfg_d = _cfg(tmp_path / "d", world)
-        build_db.run(cfg_d.with_scheduler(cluster.scheduler_address), Reporter(-1))
+    cfg_d = _cfg(tmp_path / "d", world)
+    build_db.run(cfg_d.with_scheduler(local_cluster.scheduler_address), Reporter(-1))
     remote = _open(cfg_d)
     np.testing.assert_array_equal(remote["lat"].values, local["lat"].values)
     np.testing.assert_array_equal(remote["lon"].values, local["lon"].values)

@@ -27,7 +27,8 @@ from pipeline.lock import LOCK_NAME, LockBusyError, output_lock
 from pipeline.recording.common import recording_content
 from pipeline.report import Reporter
 from pipeline.stages.nightly import covered_days, remove_temporaries
-from tests.conftest import ROOT, TINY, TINY_DATA, config_toml, run_main, tiny_config
+from tests.conftest import TINY, TINY_DATA, config_toml, run_main, shared_folder, tiny_config
+from tests.paused_cli import CliProcess
 
 STEPS = ("build-db", "fit-stats", "indices", "optimize", "decide", "record", "verify-decisions")
 CONFIG = config_toml(data={"analysis": "a_*.nc", "forecast": "f_*.nc"})
@@ -165,26 +166,20 @@ def test_temporaries_of_a_killed_run_are_removed(tmp_path):
 # ------------------------------------------------------------------------------ end to end
 
 
-def nightly_cmd(out: Path) -> list[str]:
-    return [sys.executable, "-m", "pipeline", "nightly", "--config", str(TINY), "--out", str(out)]
+def nightly_args(out: Path) -> list[str]:
+    return ["nightly", "--config", str(TINY), "--out", str(out)]
 
 
 def nightly_in_process(out: Path) -> subprocess.CompletedProcess:
     """``nightly`` through :func:`pipeline.cli.main` in this process (no lock contention or
     kill to test)."""
-    return run_main(*nightly_cmd(out)[3:])
+    return run_main(*nightly_args(out))
 
 
-def run_nightly(out: Path, **env) -> subprocess.CompletedProcess:
-    done = subprocess.run(
-        nightly_cmd(out),
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env={**os.environ, **env},
-        cwd=ROOT,
-    )
-    return done
+def start_nightly(out: Path, pause: str | None = None, **env) -> CliProcess:
+    """``nightly`` in a process of its own (forked: see tests.paused_cli), its stdout and
+    stderr in files beside ``out``; with ``pause``, it sleeps as that step starts."""
+    return CliProcess(*nightly_args(out), log_dir=out.parent / "logs", pause=pause, env=env)
 
 
 def result_files(out: Path) -> list[Path]:
@@ -220,13 +215,22 @@ def assert_same_results(a: Path, b: Path) -> None:
     assert not differ, f"recordings with different content: {differ}"
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def reference(tmp_path_factory):
-    """One uninterrupted nightly on a fresh output folder, and its process."""
-    out = tmp_path_factory.mktemp("nightly") / "out"
-    done = nightly_in_process(out)
-    assert done.returncode == 0, done.stderr
-    return out, done
+    """One uninterrupted nightly on a fresh output folder (once per test run, shared by the
+    xdist workers), and its exit status and output. Read-only."""
+
+    def build(folder: Path) -> None:
+        done = nightly_in_process(folder / "out")
+        kept = {"returncode": done.returncode, "stdout": done.stdout, "stderr": done.stderr}
+        (folder / "done.json").write_text(json.dumps(kept))
+
+    folder = shared_folder(tmp_path_factory, "nightly-reference", build)
+    done = json.loads((folder / "done.json").read_text())
+    assert done["returncode"] == 0, done["stderr"]
+    return folder / "out", subprocess.CompletedProcess(
+        nightly_args(folder / "out"), done["returncode"], done["stdout"], done["stderr"]
+    )
 
 
 @pytest.mark.slow
@@ -262,8 +266,8 @@ def test_nightly_writes_the_day_and_summary(reference):
 def test_nightly_twice_is_identical(reference, tmp_path):
     out, _ = reference
     again = tmp_path / "out"
-    done = run_nightly(again)  # a fresh process gives the same bytes as the reference's
-    assert done.returncode == 0, done.stderr
+    proc = start_nightly(again)  # another process gives the same bytes as the reference's
+    assert proc.wait() == 0, proc.stderr
     assert_same_results(out, again)
     before = {p.name: p.read_bytes() for p in result_files(again)}
     done = nightly_in_process(again)  # on its own outputs: incremental, same result
@@ -275,17 +279,13 @@ def test_nightly_twice_is_identical(reference, tmp_path):
     assert_same_results(out, again)
 
 
-def start_paused(out: Path, step: str) -> subprocess.Popen:
+def start_paused(out: Path, step: str) -> CliProcess:
     """A nightly that sleeps as ``step`` starts, once it has said so on stderr."""
-    cmd = [sys.executable, "-m", "tests.paused_cli", step, *nightly_cmd(out)[3:]]
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT
-    )
-    for line in proc.stderr:
-        if f"paused at {step}" in line:
-            return proc
-    proc.wait()
-    raise AssertionError(f"nightly ended (rc {proc.returncode}) before pausing at {step}")
+    proc = start_nightly(out, pause=step)
+    if proc.wait_for(f"paused at {step}"):
+        return proc
+    code = proc.wait()
+    raise AssertionError(f"nightly ended (rc {code}) before pausing at {step}: {proc.stderr}")
 
 
 @pytest.mark.slow
@@ -295,18 +295,14 @@ def test_killed_at_every_step_then_completes(reference, tmp_path):
     out = tmp_path / "out"
     for step in STEPS:
         proc = start_paused(out, step)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
+        proc.kill()
+        assert proc.wait() == -signal.SIGKILL
         assert_outputs_open(out)
     for step in ("build-db", "optimize"):  # in the middle of a step's work
-        proc = subprocess.Popen(
-            nightly_cmd(out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=ROOT
-        )
-        for line in proc.stderr:
-            if f"] {step}" in line:
-                time.sleep(0.3)
-                break
-        proc.send_signal(signal.SIGKILL)
+        proc = start_nightly(out)
+        if proc.wait_for(f"] {step}"):
+            time.sleep(0.3)
+        proc.kill()
         proc.wait()
         assert_outputs_open(out)
     done = nightly_in_process(out)
@@ -322,30 +318,20 @@ def test_concurrent_nightly_waits_or_stops(reference, tmp_path):
     out = tmp_path / "out"
     holder = start_paused(out, "indices")
     try:
-        busy = run_nightly(out, BALLOON_PIPELINE_LOCK_WAIT_S="0")
-        assert busy.returncode == 2
+        busy = start_nightly(out, BALLOON_PIPELINE_LOCK_WAIT_S="0")
+        assert busy.wait() == 2
         assert f"pid {holder.pid}" in busy.stderr and "another nightly" in busy.stderr
-        waiter = subprocess.Popen(
-            nightly_cmd(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT
-        )
-        for line in waiter.stderr:
-            if "waiting up to" in line:
-                break
+        waiter = start_nightly(out)
+        waiter.wait_for("waiting up to")
     finally:
-        holder.send_signal(signal.SIGKILL)
+        holder.kill()
         holder.wait()
-    _, err = waiter.communicate(timeout=600)
-    assert waiter.returncode == 0, err
-    assert "stale lock" in err
+    assert waiter.wait() == 0, waiter.stderr
+    assert "stale lock" in waiter.stderr
     # two started together: one waits for the other, both finish, nothing is corrupted
-    procs = [
-        subprocess.Popen(
-            nightly_cmd(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT
-        )
-        for _ in range(2)
-    ]
-    results = [p.communicate(timeout=600) for p in procs]
-    assert [p.returncode for p in procs] == [0, 0], [r[1] for r in results]
+    procs = [start_nightly(out) for _ in range(2)]
+    codes = [p.wait() for p in procs]
+    assert codes == [0, 0], [p.stderr for p in procs]
     assert_same_results(out_ref, out)
 
 

@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import pandas as pd
 import pytest
@@ -14,7 +11,7 @@ from rerun.chunk import RrdReader
 from pipeline.report import Reporter
 from pipeline.stages import runner
 from pipeline.stages.runner import graph_steps
-from tests.conftest import ROOT, TINY, verify_recordings
+from tests.conftest import TINY, run_main, verify_recordings
 
 
 def test_steps_in_design_order():
@@ -56,14 +53,7 @@ def test_steps_run_in_order_with_timings(monkeypatch):
 @pytest.mark.slow
 def test_run_on_the_tiny_world(tmp_path):
     out = tmp_path / "out"
-    done = subprocess.run(
-        [sys.executable, "-m", "pipeline", "run", "--config", str(TINY), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=900,
-        cwd=ROOT,
-        env=dict(os.environ),
-    )
+    done = run_main("run", "--config", str(TINY), "--out", str(out))  # in this process
     assert done.returncode == 0, done.stderr
     assert "make view" in done.stdout and str(out / "decisions.csv") in done.stdout
     manifest = json.loads((out / "manifest.json").read_text())

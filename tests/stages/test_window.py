@@ -127,18 +127,15 @@ def test_climatology_follows_the_hour_of_the_wind(turning_world):
     np.testing.assert_allclose(table["success_rate"], rate)
 
 
-def test_climatology_through_a_dask_cluster_is_the_same(turning_world):
-    distributed = pytest.importorskip("distributed")
+@pytest.mark.xdist_group("dask_cluster")
+def test_climatology_through_a_dask_cluster_is_the_same(turning_world, local_cluster):
     plan = turning_plan([6, 12, 18])
     blocks = [DAY0 + np.arange(4), DAY0 + 4 + np.arange(4)]
     local = [fly_dates(b, plan=plan, analysis_paths=turning_world) for b in blocks]
-    with distributed.LocalCluster(
-        n_workers=2, processes=True, dashboard_address=None, host="127.0.0.1"
-    ) as cluster:
-        cfg = SimpleNamespace(compute=SimpleNamespace(scheduler=cluster.scheduler_address))
-        remote = map_blocks(
-            fly_dates, blocks, cfg, Reporter(verbosity=0), plan=plan, analysis_paths=turning_world
-        )
+    cfg = SimpleNamespace(compute=SimpleNamespace(scheduler=local_cluster.scheduler_address))
+    remote = map_blocks(
+        fly_dates, blocks, cfg, Reporter(verbosity=0), plan=plan, analysis_paths=turning_world
+    )
     for a, b in zip(local, remote, strict=True):
         np.testing.assert_array_equal(a.outcome, b.outcome)
 
@@ -184,6 +181,10 @@ def test_a_window_the_leads_cannot_serve_is_refused(tmp_path, cli):
     assert len(proc.stderr.strip().splitlines()) == 1
 
 
+WINDOW_RUNS = pytest.mark.xdist_group("window_runs")
+"""The tests of :func:`window_runs` stay on one xdist worker: the fixture runs once."""
+
+
 @pytest.fixture(scope="module")
 def window_runs(tmp_path_factory):
     """One synthetic world for launches at 06 and 09 UTC; the stages run on it once with the
@@ -210,6 +211,7 @@ def window_runs(tmp_path_factory):
     return out
 
 
+@WINDOW_RUNS
 def test_the_window_hour_reproduces_the_one_hour_run(window_runs):
     one = pd.read_csv(window_runs["one"] / "decisions.csv")
     win = pd.read_csv(window_runs["window"] / "decisions.csv")
@@ -222,6 +224,7 @@ def test_the_window_hour_reproduces_the_one_hour_run(window_runs):
     )
 
 
+@WINDOW_RUNS
 def test_verify_decisions_per_launch_hour_of_a_window(window_runs):
     """With a window the paper's indices are computed per launch hour from that hour's
     thresholds: the 06 UTC rows equal those of the one-hour run."""
@@ -237,6 +240,7 @@ def test_verify_decisions_per_launch_hour_of_a_window(window_runs):
     assert (window_runs["window"] / "verify" / "report.html").stat().st_size > 0
 
 
+@WINDOW_RUNS
 def test_leads_per_hour_follow_the_usable_rule(window_runs):
     win = pd.read_csv(window_runs["window"] / "decisions.csv", parse_dates=["day"])
     assert set(launch_hour(win["day"].to_numpy("datetime64[ns]"))) == {6, 9}

@@ -74,14 +74,25 @@ def test_agrees_with_dense_sampling():
     lon = 10.65 + np.cumsum(rng.normal(0, 0.08, (n, alt.size)), axis=1)
     h1, h2 = 19100.0, 20900.0
     fine = np.linspace(h1, h2, 40001)
-    lat_f = np.stack([np.interp(fine, alt, row) for row in lat])
-    lon_f = np.stack([np.interp(fine, alt, row) for row in lon])
-    dense = (
-        (lat_f >= ZONE.lat_min)
-        & (lat_f <= ZONE.lat_max)
-        & (lon_f >= ZONE.lon_min)
-        & (lon_f <= ZONE.lon_max)
-    ).any(axis=1)
+    # linear interpolation of every trajectory at once, as np.interp computes it
+    j = np.clip(np.searchsorted(alt, fine, side="right") - 1, 0, alt.size - 2)
+    dz = fine - alt[j]
+
+    def at_fine(values: np.ndarray) -> np.ndarray:
+        slope = (values[:, j + 1] - values[:, j]) / (alt[j + 1] - alt[j])
+        return slope * dz + values[:, j]
+
+    def dense_check(rows: slice) -> np.ndarray:
+        lat_f, lon_f = at_fine(lat[rows]), at_fine(lon[rows])
+        return (
+            (lat_f >= ZONE.lat_min)
+            & (lat_f <= ZONE.lat_max)
+            & (lon_f >= ZONE.lon_min)
+            & (lon_f <= ZONE.lon_max)
+        ).any(axis=1)
+
+    # 50 trajectories at a time: the samples of all 2000 would take 1.3 GB
+    dense = np.concatenate([dense_check(slice(i, i + 50)) for i in range(0, n, 50)])
     exact = zone_success(lat, lon, alt, h1, h2, [ZONE])
     # dense sampling can only miss, never invent, a crossing
     assert not (dense & ~exact).any()
