@@ -21,11 +21,6 @@ def _dates(start: dt.date, end: dt.date) -> list[dt.date]:
     return [start + dt.timedelta(days=i) for i in range((end - start).days + 1)]
 
 
-def launch_time(date: dt.date, schedule: Schedule) -> np.datetime64:
-    """Launch datetime of a calendar day (UTC) at ``launch_hour_utc``, as datetime64[ns]."""
-    return np.datetime64(date.isoformat(), "ns") + np.timedelta64(schedule.launch_hour_utc, "h")
-
-
 def window_launches(dates, schedule: Schedule) -> np.ndarray:
     """Launch datetimes (datetime64[ns], sorted) of every hour of the window
     (``schedule.window_hours``) on each of ``dates``."""

@@ -17,7 +17,7 @@ import numpy as np
 from pipeline.atmosphere.standard import pressure_pa
 from pipeline.atmosphere.wind_field import to_seconds
 from pipeline.coverage import analysis_times_needed, forecast_steps_needed, iso
-from pipeline.days import all_days, launch_time, slowest_flight_s
+from pipeline.days import all_days, slowest_flight_s, window_launches
 from pipeline.errors import ConfigError, DataError
 
 
@@ -85,11 +85,11 @@ def standard_altitude_m(p_hpa: float) -> float:
 
 
 def needs_of(cfg, day: dt.date | None = None, with_config_days: bool = False) -> Needs:
-    """The needs of every history and campaign day of ``cfg``, or of ``day`` alone, or of
-    both (``with_config_days``)."""
+    """The needs of every history and campaign day of ``cfg``, or of ``day`` alone (every
+    launch hour of its window), or of both (``with_config_days``)."""
     days = all_days(cfg) if day is None or with_config_days else np.array([], "datetime64[ns]")
     if day is not None:
-        days = np.union1d(days, np.array([launch_time(day, cfg.schedule)], "datetime64[ns]"))
+        days = np.union1d(days, window_launches([day], cfg.schedule))
     hw = cfg.fetch.half_width_deg
     lon = (cfg.site.lon + 180.0) % 360.0 - 180.0
     region = Region(

@@ -99,6 +99,21 @@ def test_gfs_grids_name_their_files_and_cost():
     assert cost[0.5] / cost[1.0] == pytest.approx(4, rel=0.02)
 
 
+def test_the_needs_of_a_day_are_every_hour_of_its_window():
+    """`fetch --day` with a launch window asks for what every hour's flights need: the launches
+    are the window's hours that day, and the analyses span the first to the last flight."""
+    cfg = load_config(ROOT / "configs" / "tiny.toml")
+    sc = dataclasses.replace(cfg.schedule, launch_hours_utc=(8, 4))
+    one = needs_of(cfg, dt.date(2025, 2, 1))
+    window = needs_of(dataclasses.replace(cfg, schedule=sc), dt.date(2025, 2, 1))
+    day_s = dt.datetime(2025, 2, 1, tzinfo=dt.UTC).timestamp()
+    assert list(one.launch_s) == [day_s + cfg.schedule.launch_hour_utc * 3600.0]
+    assert list(window.launch_s) == [day_s + 4 * 3600.0, day_s + 8 * 3600.0]
+    times = np.concatenate(window.analysis_times_s(3600.0))
+    assert times.min() <= day_s + 4 * 3600.0 - cfg.schedule.sounding_lead_h * 3600.0
+    assert times.max() >= day_s + 8 * 3600.0 + window.flight_s
+
+
 def test_plan_is_the_coverage_rule():
     """Runs are fc-LL of every (day, lead), steps bracket the flight, levels reach the top."""
     cfg = load_config(ROOT / "configs" / "tiny.toml")
