@@ -36,8 +36,10 @@ from pipeline.io.recognise import (
 )
 from pipeline.io.soundings.detect import KINDS as SOUNDING_KINDS
 
-CHUNK_BYTES = 64 * 2**20
-"""Target size of one dask chunk along the time (init) axis [bytes]."""
+CHUNK_BYTES = 8 * 2**20
+"""Target size of one dask chunk along the time (init) axis, as stored [bytes]: a few days
+of a month's file, so that the decoded-chunk cache of :mod:`pipeline.atmosphere.snapshots`
+holds what the blocks in flight need (a packed int16 chunk decodes to twice its size)."""
 
 
 def _squeeze_extra(var: xr.DataArray, dim: str, name: str, path: Path) -> xr.DataArray:
