@@ -13,10 +13,6 @@ the peak must stay under 1 GB and grow by less than 20 %.
 
 from __future__ import annotations
 
-import os
-import re
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -25,6 +21,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import RegularGridInterpolator
 
+from benchmarks.common import replace_keys, timed_stage
 from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.atmosphere.wind_field import AnalysisField, ForecastField, to_seconds
 from pipeline.balloon.ascent import reference_profile
@@ -54,27 +51,19 @@ def _double_history_config(cfg) -> Path:
     sc = cfg.schedule
     years = sc.history_end.year - sc.history_start.year
     start = sc.history_start.replace(year=sc.history_start.year - years)
-    text = CONFIG.read_text()
-    for key, value in (
-        ("history_start", start.isoformat()),
-        ("analysis", '"analysis_*.nc"'),
-        ("forecast", '"forecast_*.nc"'),
-    ):
-        text, n = re.subn(rf"^{key} = .*$", f"{key} = {value}", text, count=1, flags=re.M)
-        assert n == 1, f"{CONFIG}: no {key} line"
+    text = replace_keys(
+        CONFIG.read_text(),
+        {
+            "history_start": start.isoformat(),
+            "analysis": '"analysis_*.nc"',
+            "forecast": '"forecast_*.nc"',
+        },
+    )
     DOUBLE_DIR.mkdir(parents=True, exist_ok=True)
     path = DOUBLE_DIR / "config.toml"
     if not path.exists() or path.read_text() != text:
         path.write_text(text)
     return path
-
-
-_MAXRSS_OF_CHILD = (
-    "import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True); "
-    "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
-)
-"""Run a command and print its ru_maxrss [KiB]. A process started straight from this one
-would count this process's memory too: Linux keeps the peak of the memory it had before exec."""
 
 
 def _peak_memory_mb(config: Path) -> float:
@@ -84,15 +73,7 @@ def _peak_memory_mb(config: Path) -> float:
     peaks = []
     for _ in range(MEMORY_REPEATS):
         with tempfile.TemporaryDirectory() as tmp:
-            cmd = [sys.executable, "-m", "pipeline", "build-db", "-q", "--config", str(config)]
-            res = subprocess.run(
-                [sys.executable, "-c", _MAXRSS_OF_CHILD, *cmd, "--out", tmp],
-                env=dict(os.environ, PYTHONPATH=str(ROOT)),
-                capture_output=True,
-                text=True,
-                check=True,
-            )
-        peaks.append(int(res.stdout.split()[-1]) / 1024.0)
+            peaks.append(timed_stage("build-db", config, Path(tmp))[2])
     return max(peaks)
 
 

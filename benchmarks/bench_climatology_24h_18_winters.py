@@ -16,7 +16,7 @@ import datetime as dt
 
 import numpy as np
 
-from benchmarks.window_common import ROOT, derived_config, report, timed_stage
+from benchmarks.common import ROOT, derived_config, report, timed_stage
 from pipeline.atmosphere.synthetic.world import World
 from pipeline.config import load_config
 from pipeline.days import history_days

@@ -14,15 +14,12 @@ history buys.
 from __future__ import annotations
 
 import csv
-import os
-import re
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.bench_build_db import _MAXRSS_OF_CHILD, CONFIG, ROOT, _line
+from benchmarks.bench_build_db import CONFIG, ROOT, _line
+from benchmarks.common import replace_keys, timed_stage
 from pipeline.config import load_config
 from pipeline.days import history_days
 from pipeline.report import Reporter
@@ -37,43 +34,19 @@ MAX_PEAK_MB = 1024.0
 
 def long_history_config() -> Path:
     """configs/default.toml with 18 winters of history and its own synthetic world."""
-    text = CONFIG.read_text()
-    for key, value in (
-        ("history_start", f"{FIRST_WINTER}-12-01"),
-        ("analysis", '"analysis_*.nc"'),
-        ("forecast", '"forecast_*.nc"'),
-    ):
-        text, n = re.subn(rf"^{key} = .*$", f"{key} = {value}", text, count=1, flags=re.M)
-        assert n == 1, f"{CONFIG}: no {key} line"
+    text = replace_keys(
+        CONFIG.read_text(),
+        {
+            "history_start": f"{FIRST_WINTER}-12-01",
+            "analysis": '"analysis_*.nc"',
+            "forecast": '"forecast_*.nc"',
+        },
+    )
     WORLD_DIR.mkdir(parents=True, exist_ok=True)
     path = WORLD_DIR / "config.toml"
     if not path.exists() or path.read_text() != text:
         path.write_text(text)
     return path
-
-
-def run_stage(stage: str, config: Path, out: Path) -> tuple[float, float]:
-    """(wall [s], ru_maxrss [MB]) of one stage in a fresh process."""
-    cmd = [
-        sys.executable,
-        "-m",
-        "pipeline",
-        stage,
-        "-q",
-        "--config",
-        str(config),
-        "--out",
-        str(out),
-    ]
-    t0 = time.perf_counter()
-    res = subprocess.run(
-        [sys.executable, "-c", _MAXRSS_OF_CHILD, *cmd],
-        env=dict(os.environ, PYTHONPATH=str(ROOT)),
-        capture_output=True,
-        text=True,
-        check=True,
-    )
-    return time.perf_counter() - t0, int(res.stdout.split()[-1]) / 1024.0
 
 
 def accuracies(out: Path) -> dict[int, float]:
@@ -83,7 +56,9 @@ def accuracies(out: Path) -> dict[int, float]:
 
 
 def stages_on(config: Path, out: Path) -> dict[str, tuple[float, float]]:
-    return {stage: run_stage(stage, config, out) for stage in STAGES}
+    """(wall [s], peak memory [MB]) of each stage in a fresh process."""
+    timed = {stage: timed_stage(stage, config, out) for stage in STAGES}
+    return {stage: (wall_s, mb) for stage, (wall_s, _, mb) in timed.items()}
 
 
 def main() -> None:

@@ -7,7 +7,7 @@ data/bench-window-24h)."""
 
 from __future__ import annotations
 
-from benchmarks.window_common import ROOT, derived_config, report, timed_stage
+from benchmarks.common import ROOT, derived_config, report, timed_stage
 from pipeline.config import load_config
 from pipeline.report import Reporter
 from pipeline.stages.synth import ensure_world

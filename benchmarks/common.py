@@ -1,5 +1,5 @@
-"""What the launch-window benchmarks share: configs derived from the default, stages timed
-in their own process with their peak memory (ru_maxrss, as bench_build_db measures it)."""
+"""What the benchmarks share: configs derived from the default, stages timed in their own
+process with their CPU time and peak memory (ru_maxrss)."""
 
 from __future__ import annotations
 
@@ -18,8 +18,18 @@ _MAXRSS_OF_CHILD = (
     "u = resource.getrusage(resource.RUSAGE_CHILDREN); "
     "print(u.ru_utime + u.ru_stime, u.ru_maxrss)"
 )
-"""Run a command and print its CPU time [s] and ru_maxrss [KiB] (a child of a fresh
-process: see bench_build_db)."""
+"""Run a command and print its CPU time [s] and ru_maxrss [KiB]. A process started straight
+from the benchmark would count the benchmark's memory too: Linux keeps the peak of the
+memory it had before exec."""
+
+
+def replace_keys(text: str, keys: dict[str, str], where: Path = DEFAULT_CONFIG) -> str:
+    """``text`` of a config with the ``key = value`` line of each key replaced; AssertionError
+    naming ``where`` for a key it has no line of."""
+    for key, value in keys.items():
+        text, n = re.subn(rf"^{key} = .*$", f"{key} = {value}", text, count=1, flags=re.M)
+        assert n == 1, f"{where}: no {key} line"
+    return text
 
 
 def derived_config(folder: Path, name: str, keys: dict[str, str], extra: str = "") -> Path:
@@ -44,10 +54,12 @@ def derived_config(folder: Path, name: str, keys: dict[str, str], extra: str = "
     return path
 
 
-def timed_stage(stage: str, config: Path) -> tuple[float, float, float]:
+def timed_stage(stage: str, config: Path, out: Path | None = None) -> tuple[float, float, float]:
     """(wall time [s], CPU time [s], peak memory [MB]) of ``balloon-pipeline STAGE --config
-    C`` in a fresh process (the CPU time tells the work apart from other jobs' load)."""
+    C [--out OUT]`` in a fresh process (the CPU time tells the work apart from other jobs'
+    load)."""
     cmd = [sys.executable, "-m", "pipeline", stage, "-q", "--config", str(config)]
+    cmd += [] if out is None else ["--out", str(out)]
     t0 = time.perf_counter()
     res = subprocess.run(
         [sys.executable, "-c", _MAXRSS_OF_CHILD, *cmd],
