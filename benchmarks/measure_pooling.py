@@ -10,7 +10,6 @@ statistics are fitted on the history), per launch hour and over the window, for 
 
 from __future__ import annotations
 
-import dataclasses
 import shutil
 import sys
 import tempfile
@@ -38,15 +37,7 @@ def pooled_stats(cfg, neighbours: int = 1) -> xr.Dataset:
     per_hour = []
     for h in cfg.schedule.window_hours:
         sel = np.abs(hour - h) <= neighbours
-        sub = dataclasses.replace(
-            db,
-            day=db.day[sel],
-            lat_deg=db.lat_deg[sel],
-            lon_deg=db.lon_deg[sel],
-            t_h_s=db.t_h_s[sel],
-        )
-        ds = fit_stats.error_stats_dataset(cfg, sub, e_east[sel], e_north[sel], hist[sel])
-        per_hour.append(ds.drop_dims("day"))
+        per_hour.append(fit_stats.statistics_of(cfg, db, e_east, e_north, hist, sel))
     hourly = xr.concat(per_hour, dim="launch_hour_utc", data_vars="all", coords="minimal")
     return hourly.assign_coords(launch_hour_utc=np.array(cfg.schedule.window_hours))
 

@@ -287,6 +287,19 @@ def summary_text(cfg, ds: xr.Dataset) -> str:
     return "\n".join(lines)
 
 
+def statistics_of(cfg, db: TrajectoryDB, e_east, e_north, hist, sel) -> xr.Dataset:
+    """The statistics of error_stats.nc (without its per-day errors) fitted on the launches
+    ``sel`` (D,) bool of ``db`` and their errors ``e_east``, ``e_north`` (D, S, A) [m s-1]."""
+    sub = dataclasses.replace(
+        db,
+        day=db.day[sel],
+        lat_deg=db.lat_deg[sel],
+        lon_deg=db.lon_deg[sel],
+        t_h_s=db.t_h_s[sel],
+    )
+    return error_stats_dataset(cfg, sub, e_east[sel], e_north[sel], hist[sel]).drop_dims("day")
+
+
 def per_hour_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Dataset:
     """error_stats.nc of a launch window: the per-day errors of every launch, and every
     statistic fitted per launch hour on that hour's history days (dim launch_hour_utc); the
@@ -298,15 +311,7 @@ def per_hour_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Dataset
         sel = hour == h
         if not (hist & sel).any():
             raise DataError(f"{db.path}: day: no history days at launch hour {h:02d} UTC")
-        sub = dataclasses.replace(
-            db,
-            day=db.day[sel],
-            lat_deg=db.lat_deg[sel],
-            lon_deg=db.lon_deg[sel],
-            t_h_s=db.t_h_s[sel],
-        )
-        ds_h = error_stats_dataset(cfg, sub, e_east[sel], e_north[sel], hist[sel])
-        per_hour.append(ds_h.drop_dims("day"))
+        per_hour.append(statistics_of(cfg, db, e_east, e_north, hist, sel))
     hourly = xr.concat(per_hour, dim="launch_hour_utc", data_vars="all", coords="minimal")
     hourly = hourly.assign_coords(
         launch_hour_utc=("launch_hour_utc", np.array(cfg.schedule.window_hours), {"units": "h"})
