@@ -193,7 +193,9 @@ def cross_validated_rows(cfg, history: BlockResult, folds: Folds, hour: int | No
     winters' statistics (``history.cross_validated``), decided with their thresholds;
     no-data rows when the history has one winter."""
     leads = np.array(sorted(cfg.schedule.forecast_leads_h, reverse=True), dtype=np.int64)
-    cv = BlockResult(history.days, history.cross_validated or {}, {})
+    if history.cross_validated is None:
+        raise RuntimeError("optimize: the history was optimised without its fold statistics")
+    cv = BlockResult(history.days, history.cross_validated, {})
     winters = winter_of(history.days, cfg.schedule.season_months)
     parts = []
     for w in np.unique(winters):

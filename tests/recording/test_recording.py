@@ -158,13 +158,18 @@ def entities(path: Path) -> set[str]:
     return {c.entity_path for c in RrdReader(path).stream().to_chunks()}
 
 
-def column(path: Path, entity: str, name: str, static: bool = False) -> list:
+def values_of(stream, name: str) -> list:
+    """Every value of the column ``name`` in the chunks of a recording's ``stream``."""
     out = []
-    for c in RrdReader(path).stream().filter(content=entity, is_static=static).to_chunks():
+    for c in stream.to_chunks():
         batch = c.to_record_batch()
         if name in batch.schema.names:
             out += batch.column(name).to_pylist()
     return out
+
+
+def column(path: Path, entity: str, name: str, static: bool = False) -> list:
+    return values_of(RrdReader(path).stream().filter(content=entity, is_static=static), name)
 
 
 def test_one_recording_per_day_and_the_campaign(recorded):
@@ -177,12 +182,7 @@ def test_one_recording_per_day_and_the_campaign(recorded):
 def blueprint_values(path: Path, component: str) -> list:
     """Values of a component (e.g. "MapZoom:zoom") in the recording's default blueprint."""
     reader = RrdReader(path)
-    out = []
-    for c in reader.stream(store=reader.blueprints()[0]).to_chunks():
-        batch = c.to_record_batch()
-        if component in batch.schema.names:
-            out += batch.column(component).to_pylist()
-    return out
+    return values_of(reader.stream(store=reader.blueprints()[0]), component)
 
 
 def test_day_recording_entities_match_inputs(recorded):
