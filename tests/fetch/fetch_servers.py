@@ -259,17 +259,25 @@ class ArchiveHandler(http.server.SimpleHTTPRequestHandler):
 
 
 @contextlib.contextmanager
+def running(srv: http.server.HTTPServer, path: str = ""):
+    """Serve ``srv`` (bound to 127.0.0.1) from a thread for the ``with`` block; yields its
+    base URL (``http://127.0.0.1:PORT`` + ``path``) and stops and closes it after."""
+    thread = threading.Thread(target=srv.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{srv.server_address[1]}{path}"
+    finally:
+        srv.shutdown()
+        srv.server_close()
+        thread.join(5)
+
+
+@contextlib.contextmanager
 def serve(root: Path, delay_s: float = 0.0):
     """An HTTP server of ``root`` on 127.0.0.1 (free port) for the ``with`` block."""
     handler = lambda *a, **k: ArchiveHandler(*a, directory=str(root), **k)  # noqa: E731
     srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
     srv.handle_error = lambda *a: None  # a client killed mid-transfer is part of the test
     srv.lock, srv.log, srv.fail_first, srv.delay_s = threading.Lock(), [], {}, delay_s
-    thread = threading.Thread(target=srv.serve_forever, daemon=True)
-    thread.start()
-    try:
-        yield srv, f"http://127.0.0.1:{srv.server_address[1]}"
-    finally:
-        srv.shutdown()
-        srv.server_close()
-        thread.join(5)
+    with running(srv) as base:
+        yield srv, base

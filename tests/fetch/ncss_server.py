@@ -31,7 +31,7 @@ import xarray as xr
 
 from pipeline.fetch.grib import NETCDF_LOCK
 from pipeline.fetch.ncei import LEVELS_HPA
-from tests.fetch.fetch_servers import on_levels, padded
+from tests.fetch.fetch_servers import on_levels, padded, running
 
 SPLIT = dt.date(2025, 1, 12)
 NAMES = {
@@ -220,11 +220,5 @@ class NcssHandler(http.server.BaseHTTPRequestHandler):
 def serve_ncss(archive: Archive, delay_s: float = 0.0):
     """The NCSS server of ``archive`` on 127.0.0.1 (free port); yields (server, THREDDS base)."""
     srv = NcssServer(archive, delay_s)
-    thread = threading.Thread(target=srv.serve_forever, daemon=True)
-    thread.start()
-    try:
-        yield srv, f"http://127.0.0.1:{srv.server_address[1]}/thredds"
-    finally:
-        srv.shutdown()
-        srv.server_close()
-        thread.join(5)
+    with running(srv, "/thredds") as base:
+        yield srv, base

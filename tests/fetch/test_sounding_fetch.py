@@ -30,6 +30,7 @@ from pipeline.fetch.session import fetch_needs
 from pipeline.io.soundings import read_soundings
 from pipeline.report import Reporter
 from tests.conftest import write_config
+from tests.fetch.fetch_servers import running
 from tests.io.test_soundings import _igra_raw_header, _igra_raw_level
 
 pytest.importorskip("siphon")
@@ -145,13 +146,8 @@ class _Handler(BaseHTTPRequestHandler):
 def server():
     """The two services on a free port of 127.0.0.1, stopped after the test."""
     _Handler.requests, _Handler.fail_first, _Handler.delay_s = [], {}, 0.0
-    httpd = ThreadingHTTPServer(("127.0.0.1", 0), _Handler)
-    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
-    thread.start()
-    yield f"http://127.0.0.1:{httpd.server_address[1]}"
-    httpd.shutdown()
-    httpd.server_close()
-    thread.join()
+    with running(ThreadingHTTPServer(("127.0.0.1", 0), _Handler)) as base:
+        yield base
 
 
 def _cfg(tmp_path: Path, base: str, source: str, station: str, **sections):
