@@ -26,11 +26,12 @@ SAMPLE_TITLES = {
 
 
 def _png(fig) -> str:
-    """The figure as an inline <img> (base64 PNG)."""
+    """The figure as an inline <img> (base64 PNG). The figures set their own margins:
+    a tight bounding box or layout would cost a second rendering of each."""
     import matplotlib.pyplot as plt
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=90)
     plt.close(fig)
     return f'<img alt="" src="data:image/png;base64,{base64.b64encode(buf.getvalue()).decode()}">'
 
@@ -69,6 +70,7 @@ def reliability_figure(reliability: pd.DataFrame) -> str:
         ax.set_ylim(0, 1)
     axes[0].set_ylabel("recalibrated probability (CEP)")
     _legend(axes[0], loc="upper left", fontsize=8)
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.12, top=0.86, wspace=0.08)
     return _png(fig)
 
 
@@ -117,7 +119,7 @@ def roc_value_figure(roc: pd.DataFrame, value: pd.DataFrame, report: pd.DataFram
            "dot: threshold's alpha = 1 - t")  # fmt: skip
     ax.axhline(0, color="k", lw=0.6)
     _legend(ax, fontsize=7, ncol=2)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.12, top=0.86, wspace=0.22)
     return _png(fig)
 
 
@@ -145,7 +147,7 @@ def coverage_figure(ellipses: pd.DataFrame) -> str:
         axes[0][0].set_ylabel("share inside the Eq. (12) ellipse")
         _legend(axes[0][0], fontsize=7, ncol=2)
     fig.suptitle("ellipse coverage, history out of sample (Clopper-Pearson 95 %)", fontsize=10)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.25, top=0.86, wspace=0.2)
     return _png(fig)
 
 
