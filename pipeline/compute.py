@@ -9,6 +9,7 @@ scheduler never changes what a stage writes.
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -28,7 +29,9 @@ def map_blocks(
     items = list(items)
     if not items:
         return []
-    tasks = [dask.delayed(func, pure=False)(item, **kwargs) for item in items]
+    # kwargs bound once: dask.delayed would walk them (plans, per-day statistics) per task
+    call = dask.delayed(functools.partial(func, **kwargs), pure=False)
+    tasks = [call(item) for item in items]
     scheduler = cfg.compute.scheduler
     if scheduler == "in-process":
         workers = min(len(items), os.cpu_count() or 1)

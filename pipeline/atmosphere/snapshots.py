@@ -6,6 +6,10 @@ dask reads and decodes a whole chunk to give any part of it. The blocks of a sta
 days in order, and the sounding, actual and forecast fields of a block, the blocks of one
 month and the hours of a launch window all ask for the same chunks: each chunk is decoded
 once into float32 and kept, the least recently used dropped beyond :data:`CACHE_BYTES`.
+
+A chunk is computed as the one block of the array's graph, optimised once per array: a slice
+computed through dask would optimise the whole graph (the tasks of every file of the
+history) for each chunk, two thirds of the time of a read.
 """
 
 from __future__ import annotations
@@ -52,6 +56,36 @@ class _ChunkCache:
 _CACHE = _ChunkCache(CACHE_BYTES)
 
 
+class _BlockGraphs:
+    """The optimised graph of each dask array, by name (the most recent few kept), to
+    compute one block at a time: culled to that block's tasks, run synchronously."""
+
+    def __init__(self, keep: int):
+        self.keep = keep
+        self._graphs: OrderedDict[str, tuple[dict, str]] = OrderedDict()
+
+    def block(self, array, index: tuple[int, ...]) -> np.ndarray:
+        """Block ``index`` of the dask array ``array`` (its position in ``array.blocks``)."""
+        import dask
+        from dask.local import get_sync
+        from dask.optimization import cull
+
+        entry = self._graphs.get(array.name)
+        if entry is None:
+            (optimised,) = dask.optimize(array)
+            entry = (dict(optimised.__dask_graph__()), optimised.name)
+            self._graphs[array.name] = entry
+            while len(self._graphs) > self.keep:
+                self._graphs.popitem(last=False)
+        self._graphs.move_to_end(array.name)
+        graph, name = entry
+        key = (name, *index)
+        return get_sync(cull(graph, [key])[0], key)
+
+
+_BLOCKS = _BlockGraphs(keep=32)
+
+
 def _chunk_bounds(var, dim: str) -> np.ndarray:
     """Positions where the stored chunks of ``var`` along ``dim`` start, and its length."""
     sizes = var.chunksizes.get(dim) if var.chunks is not None else None
@@ -81,10 +115,17 @@ def load_snapshots(ds, dims: tuple[str, ...], **indexers) -> dict[str, np.ndarra
         ) from None
 
 
-def _decoded(var, name: str, lead: str, lo: int, hi: int) -> np.ndarray:
-    """Positions lo..hi-1 of ``var`` along ``lead`` as float32, once per stored chunk."""
+def _decoded(var, name: str, lead: str, chunk: int, lo: int, hi: int) -> np.ndarray:
+    """Chunk ``chunk`` of ``var`` along ``lead`` (positions lo..hi-1) as float32, decoded
+    once per process."""
+    one_block = var.chunks is not None and all(
+        len(var.chunksizes[d]) == 1 for d in var.dims if d != lead
+    )
 
     def read() -> np.ndarray:
+        if one_block:
+            index = tuple(chunk if d == lead else 0 for d in var.dims)
+            return np.asarray(_BLOCKS.block(var.data, index), dtype=np.float32)
         return np.asarray(var.isel({lead: slice(lo, hi)}).values, dtype=np.float32)
 
     if var.chunks is None:
@@ -101,7 +142,7 @@ def _gather(ds, dims, lead, picks, rest) -> dict[str, np.ndarray]:
         values = np.empty((chunk_of.size, *(var.sizes[d] for d in dims)), np.float32)
         for chunk in np.unique(chunk_of):
             lo, hi = int(bounds[chunk]), int(bounds[chunk + 1])
-            block = _decoded(var, name, lead, lo, hi)
+            block = _decoded(var, name, lead, int(chunk), lo, hi)
             here = np.flatnonzero(chunk_of == chunk)
             values[here] = block[(picks[lead][here] - lo, *(picks[d][here] for d in rest))]
         out[name] = values

@@ -50,3 +50,11 @@ def test_two_pointwise_dims_of_a_forecast():
     got = load_snapshots(ds, DIMS, init=init, step=step)
     assert sorted(reads) == [0] * 4 + [1] * 4 + [2] * 4  # inits 0-1, 2-3, 4-5; four variables
     np.testing.assert_array_equal(got["u"], ds["u"].values[init, step].astype(np.float32))
+
+
+def test_chunks_along_another_dim_read_by_slices():
+    """An array also chunked along a horizontal dim is read by slices, same values."""
+    ds = counted_dataset([], chunk=4).chunk({"lat": 2})
+    picks = np.array([9, 2, 17])
+    got = load_snapshots(ds, DIMS, time=picks)
+    np.testing.assert_array_equal(got["zg"], ds["zg"].values[picks].astype(np.float32))
