@@ -3,8 +3,13 @@
 :func:`optimize_days` flies every (day, lead, free lift) of the grid in one call, evaluates
 P_hat on the grid, refines its maximum (Eq. 19) and the bounds where P_hat = p0 (Eq. 23) for
 every (day, lead) at once, then flies the forecast and the "actual" trajectory at f_opt.
-Between grid points the trajectory is interpolated linearly in free lift (its curvature in
-F_L gives errors below a metre on a 200-point grid) while t_h is exact.
+
+The grid's trajectories are flown at every FLOWN_EVERY-th free lift (and the grid's last and
+reference free lifts) and interpolated between them by cubic Lagrange polynomials in F_L;
+a trajectory whose interpolation meets one that left the data, or whose error estimate (two
+stencils disagree) is above a tolerance, is flown itself. Between grid
+points the refinement interpolates linearly in free lift (its curvature in F_L gives errors
+below a metre on a 200-point grid) while t_h is exact.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 from pipeline.balloon.ascent import flight_duration_s
+from pipeline.constants import R_EARTH_M
 from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.probability import optimize_free_lift, p_good, p_hat
 from pipeline.stats.zones import zone_outcome
@@ -83,9 +89,51 @@ def fly(integrate, field, launch_s, plan: DayPlan, t_h_s: np.ndarray, run):
     return lat, lon
 
 
+FLOWN_EVERY = 8
+"""Grid free lifts per flown one in :func:`fly_grid`. On the default world the interpolated
+trajectories are within 3 m of flown ones (P_hat within 1e-4, no decision changes)."""
+INTERPOLATION_TOLERANCE_M = 2.0
+"""A grid trajectory whose two cubic interpolations differ by more (anywhere up to the
+band's top) is flown [m]: near a sharp feature of the wind the position is not smooth in
+F_L."""
+
+
+def flown_free_lifts(free_lift: np.ndarray, reference_free_lift: float) -> np.ndarray:
+    """Indices of the grid's free lifts that :func:`fly_grid` flies: every FLOWN_EVERY-th,
+    the last and the reference one (all of them on a grid of fewer than 5 flown)."""
+    keep = np.zeros(free_lift.size, dtype=bool)
+    keep[::FLOWN_EVERY] = keep[-1] = True
+    keep |= free_lift == reference_free_lift
+    return np.flatnonzero(keep) if keep.sum() >= 5 else np.arange(free_lift.size)
+
+
+def cubic_interpolation(nodes: np.ndarray, x: np.ndarray, shift: int = 0) -> np.ndarray:
+    """Cubic Lagrange interpolation from ascending ``nodes`` (n >= 5) to ``x`` (F,) as an
+    (F, n) matrix of weights, four per row: the two nodes around x and one on each side
+    inside the range; ``shift`` 1 takes the four nodes one further (one back at the end),
+    whose difference from the first estimates the error. At a node its own weight is 1."""
+    j = np.clip(np.searchsorted(nodes, x, side="right") - 1, 0, nodes.size - 2)
+    start = np.clip(j - 1, 0, nodes.size - 4)
+    if shift:
+        start = np.where(start + 1 <= nodes.size - 4, start + 1, start - 1)
+    index = start[:, None] + np.arange(4)
+    xs = nodes[index]
+    weights = np.ones(index.shape)
+    for k in range(4):
+        for m in range(4):
+            if m != k:
+                weights[:, k] *= (x - xs[:, m]) / (xs[:, k] - xs[:, m])
+    matrix = np.zeros((x.size, nodes.size))
+    np.put_along_axis(matrix, index, weights, axis=1)
+    return matrix
+
+
 def fly_grid(plan: DayPlan, forecast_field, launch_s, forecast_run, integrate=None):
     """Forecast trajectories (lat, lon) (D, L, F, nb) [deg] of every (day, lead, free lift)
-    of the grid, in one call, up to the band's top (``plan.n_band`` altitudes).
+    of the grid up to the band's top (``plan.n_band`` altitudes): the free lifts of
+    :func:`flown_free_lifts` flown in one call, the others interpolated (cubic in F_L), and
+    flown where the interpolation meets a trajectory that left the data (NaN) or its error
+    estimate exceeds INTERPOLATION_TOLERANCE_M.
 
     launch_s (D,) [s since 1970-01-01 UTC]; forecast_run (D, L): the run of each (day, lead)
     in ``forecast_field`` (-1: no run, not flown, NaN).
@@ -96,14 +144,46 @@ def fly_grid(plan: DayPlan, forecast_field, launch_s, forecast_run, integrate=No
     n_days, n_leads, f = launch_s.size, plan.leads_h.size, plan.free_lift
     forecast_run = np.asarray(forecast_run, dtype=np.int64).reshape(n_days * n_leads)
     t_h_grid = plan.t_h_s(f)[:, : plan.n_band]  # (F, nb)
-    lat, lon = fly(
-        integrate,
-        forecast_field,
-        np.repeat(launch_s, n_leads * f.size),
-        plan,
-        np.tile(t_h_grid, (n_days * n_leads, 1)),
-        run=np.repeat(forecast_run, f.size),
+    flown = flown_free_lifts(f, plan.reference_free_lift)
+
+    def fly_rows(rows: np.ndarray, free_lift_index: np.ndarray):
+        """Trajectories (r, nb) of the (day, lead) ``rows`` at the grid's free lifts."""
+        return fly(
+            integrate,
+            forecast_field,
+            launch_s[rows // n_leads],
+            plan,
+            t_h_grid[free_lift_index],
+            run=forecast_run[rows],
+        )
+
+    runs = np.arange(n_days * n_leads)
+    lat_n, lon_n = (
+        a.reshape(runs.size, flown.size, -1)
+        for a in fly_rows(np.repeat(runs, flown.size), np.tile(flown, runs.size))
     )
+    if flown.size == f.size:
+        lat, lon = lat_n, lon_n
+    else:
+        nodes = f[flown]
+        left = np.isnan(lat_n)
+        lat_0, lon_0 = np.where(left, 0.0, lat_n), np.where(left, 0.0, lon_n)
+        interpolated = []
+        for shift in (0, 1):
+            weights = cubic_interpolation(nodes, f, shift)
+            # (r, F, nb): no NaN among its four nodes
+            reached = (weights != 0.0).astype(float) @ left.astype(float) == 0.0
+            interpolated.append([np.where(reached, weights @ a, np.nan) for a in (lat_0, lon_0)])
+        (lat, lon), (lat_2, lon_2) = interpolated
+        lat[:, flown], lon[:, flown] = lat_n, lon_n
+        metres = np.radians(1.0) * R_EARTH_M
+        estimate = np.hypot(lat - lat_2, (lon - lon_2) * np.cos(np.radians(lat))) * metres
+        redo = ~(estimate <= INTERPOLATION_TOLERANCE_M).all(axis=-1)  # NaN included
+        redo[:, flown] = False
+        redo &= (forecast_run >= 0)[:, None]
+        rows, free_lift_index = np.nonzero(redo)
+        if rows.size:
+            lat[rows, free_lift_index], lon[rows, free_lift_index] = fly_rows(rows, free_lift_index)
     shape = (n_days, n_leads, f.size, plan.n_band)
     return lat.reshape(shape), lon.reshape(shape)
 

@@ -10,7 +10,7 @@ from pipeline.atmosphere.wind_field import to_seconds
 from pipeline.constants import R_EARTH_M
 from pipeline.io.writers import write_era5_analysis, write_forecast
 from pipeline.optimization.blocks import optimize_block
-from pipeline.optimization.flights import DayPlan, optimize_days
+from pipeline.optimization.flights import DayPlan, flown_free_lifts, fly, fly_grid, optimize_days
 from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.probability import free_lift_grid, optimize_free_lift
 from tests.conftest import analysis_world, perfect_forecast
@@ -50,6 +50,19 @@ class LinearWind:
             density_kg_m3=zero + 0.08,
             inside=np.ones(u.shape, bool),
         )
+
+
+class EdgeWind(LinearWind):
+    """LinearWind whose data end ``edge_km`` east of the site: slow ascents drift out."""
+
+    def __init__(self, edge_km: float):
+        self.edge_lon = SITE_LON + np.degrees(edge_km * 1e3 / (R_EARTH_M * np.cos(np.radians(40))))
+
+    def sample(self, t_s, alt_m, lat_deg, lon_deg, run=None):
+        shape = np.broadcast(alt_m, lon_deg).shape
+        s = super().sample(t_s, np.broadcast_to(alt_m, shape), lat_deg, lon_deg, run)
+        s.inside = np.broadcast_to(np.asarray(lon_deg) < self.edge_lon, shape)
+        return s
 
 
 def midpoint_ascents(
@@ -348,3 +361,65 @@ def test_decision_margins_are_those_of_the_p_hat_balloon(world_files, tmp_path):
     np.testing.assert_allclose(low, r["f_bar_min"], atol=1e-12)
     np.testing.assert_allclose(up, r["f_bar_max"], atol=1e-12)
     assert (r["dm_lower_eq24_kg"] < r["dm_lower_kg"]).all() and (r["dm_lower_kg"] <= 0).all()
+
+
+def every_free_lift_flown(plan, field, launch_s, forecast_run):
+    """The grid's trajectories (D, L, F, nb), each free lift flown."""
+    from pipeline.trajectory import integrate_ascents
+
+    f, nb = plan.free_lift, plan.n_band
+    lat, lon = fly(
+        integrate_ascents,
+        field,
+        np.repeat(launch_s, plan.leads_h.size * f.size),
+        plan,
+        np.tile(plan.t_h_s(f)[:, :nb], (forecast_run.size, 1)),
+        run=np.repeat(forecast_run.ravel(), f.size),
+    )
+    shape = (launch_s.size, plan.leads_h.size, f.size, nb)
+    return lat.reshape(shape), lon.reshape(shape)
+
+
+def distance_m(lat_a, lon_a, lat_b, lon_b):
+    dy = np.radians(lat_a - lat_b) * R_EARTH_M
+    dx = np.radians(lon_a - lon_b) * R_EARTH_M * np.cos(np.radians(lat_b))
+    return np.hypot(dx, dy)
+
+
+def test_grid_trajectories_between_flown_free_lifts_are_interpolated(world_files):
+    """fly_grid flies about one free lift in 8 and interpolates the others: within 15 m of
+    their own flights in a world whose gridded wind jumps between 60 and 0 m/s from one
+    column to the next near 19 km (where the two stencils disagree, flown instead), and
+    within a metre below the levels of the jump (up to 16 km)."""
+    from pipeline.atmosphere.wind_field import ForecastField
+    from pipeline.io.readers import open_forecast
+
+    days, _, f_paths = world_files
+    plan = dataclasses.replace(world_plan(steps=201), leads_h=np.array([6]))
+    field = ForecastField.from_dataset(open_forecast([str(p) for p in f_paths], check=False),
+                                       days[:2] - 6 * HOUR)  # fmt: skip
+    launch_s, run = to_seconds(days[:2]), np.array([[0], [1]])
+    lat, lon = fly_grid(plan, field, launch_s, run)
+    want_lat, want_lon = every_free_lift_flown(plan, field, launch_s, run)
+    flown = flown_free_lifts(plan.free_lift, plan.reference_free_lift)
+    assert 26 <= flown.size <= 28 and plan.free_lift.size == 202
+    np.testing.assert_array_equal(lat[:, :, flown], want_lat[:, :, flown])
+    assert np.isfinite(want_lat).all()
+    error = distance_m(lat, lon, want_lat, want_lon)
+    below_16_km = plan.altitude_m[: plan.n_band] <= 16_000.0
+    assert 0.01 < error[..., below_16_km].max() < 1.0 and error.max() < 15.0
+
+
+def test_interpolation_next_to_a_trajectory_that_left_the_data_is_flown():
+    """Ascents slower than F_L ~ 0.11 drift past the data's east edge (120 km) below
+    19 km: the grid's NaN are those of the flights, the rest within 3 m."""
+    from pipeline.trajectory import integrate_ascents
+
+    plan = world_plan(steps=201)
+    field, launch_s, run = EdgeWind(edge_km=120.0), np.array([1.17e9]), np.array([[0, 0]])
+    lat, lon = fly_grid(plan, field, launch_s, run, integrate=integrate_ascents)
+    want_lat, want_lon = every_free_lift_flown(plan, field, launch_s, run)
+    left = np.isnan(want_lat).any(axis=-1)[0, 0]
+    assert 0.10 < plan.free_lift[left].max() < 0.115 and left[-1] == False  # noqa: E712
+    np.testing.assert_array_equal(np.isnan(lat), np.isnan(want_lat))
+    assert np.nanmax(distance_m(lat, lon, want_lat, want_lon)) < 3.0
