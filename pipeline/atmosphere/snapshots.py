@@ -22,9 +22,9 @@ import numpy as np
 from pipeline.errors import DataError
 
 VARIABLES = ("u", "v", "t", "zg")
-CACHE_BYTES = 192 * 2**20
-"""Decoded chunks kept per process [bytes] (float32; a month of hourly analyses on an
-18 x 18 x 16 grid is 6.4 MB a variable, of twice-daily forecasts with 12 steps 15 MB)."""
+CACHE_BYTES = 96 * 2**20
+"""Decoded chunks kept per process [bytes] (float32; a stored chunk of 8 MiB holds about
+16 MiB of them): the chunks of the blocks in flight, with room for their neighbours."""
 
 
 class _ChunkCache:
@@ -79,7 +79,7 @@ class _BlockGraphs:
                 self._graphs.popitem(last=False)
         self._graphs.move_to_end(array.name)
         graph, name = entry
-        key = (name, *index)
+        key: tuple[str | int, ...] = (name, *index)
         return get_sync(cull(graph, [key])[0], key)
 
 

@@ -31,16 +31,17 @@ def check_netcdf3_size(path: Path) -> None:
         ) from None
 
 
-NETCDF_CHUNK_CACHE_BYTES = 256 * 2**10
-"""Chunk cache of each variable of the netCDF files we read [bytes] (netCDF-C: 64 MiB)."""
+NETCDF_CHUNK_CACHE_BYTES = 0
+"""Chunk cache of each variable of the netCDF files we read [bytes] (netCDF-C: 64 MiB):
+none, since every read covers whole stored chunks (pipeline.io.canonical) and decoded
+chunks are kept by pipeline.atmosphere.snapshots; 256 KiB held 110 MB over 18 winters."""
 
 
 @contextlib.contextmanager
 def small_chunk_cache():
     """Files opened inside keep at most :data:`NETCDF_CHUNK_CACHE_BYTES` of decompressed chunks
     per variable (netCDF-C keeps 64 MiB, and xarray keeps the files open, so memory would grow
-    with the files read); dask reads whole chunks once, so the cache does not help. Writers
-    keep the default."""
+    with the files read). Writers keep the default."""
     import netCDF4
 
     size, nelems, preemption = netCDF4.get_chunk_cache()

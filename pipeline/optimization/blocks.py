@@ -209,34 +209,60 @@ def split_blocks(days: np.ndarray) -> list[np.ndarray]:
     return np.array_split(days, -(-days.size // BLOCK_DAYS)) if days.size else []
 
 
-def optimize_day_sets(
-    cfg,
-    rep,
-    plan: DayPlan,
-    day_sets: list[np.ndarray],
-    issued: dict | None = None,
-    day_stats: dict | None = None,
-) -> list[BlockResult]:
-    """Every set of launch datetimes in blocks through dask (one task list for all sets);
+@dataclasses.dataclass(frozen=True)
+class DaySets:
+    """Sets of launch datetimes optimised with one plan (one launch hour of a window):
     ``issued``: f_opt of decisions already issued ({YYYY-MM-DD: (L,)}); ``day_stats``:
     {YYYY-MM-DD: VelocityErrorStats}, each day of the sets in it optimised a second time
     with its own (:func:`optimize_block`)."""
+
+    plan: DayPlan
+    sets: list[np.ndarray]
+    issued: dict | None = None
+    day_stats: dict | None = None
+
+
+def _day_sets_block(item, *, jobs: list[DaySets], analysis_paths, forecast_paths) -> BlockResult:
+    """:func:`optimize_block` of the block ``item`` = (job index, launch datetimes)."""
+    j, days = item
+    job = jobs[j]
+    return optimize_block(
+        days,
+        plan=job.plan,
+        analysis_paths=analysis_paths,
+        forecast_paths=forecast_paths,
+        issued_f_opt=job.issued or None,
+        day_stats=job.day_stats or None,
+    )
+
+
+def optimize_day_sets(cfg, rep, jobs: list[DaySets]) -> list[list[BlockResult]]:
+    """Every set of every job in blocks through dask, one task list for all; returns each
+    job's sets, merged. The tasks go set by set, then block by block, then job by job: the
+    jobs of a launch window (its hours) cover the same dates, so consecutive tasks read the
+    same stored chunks, decoded once (:mod:`pipeline.atmosphere.snapshots`)."""
     analysis_paths, forecast_paths = input_paths(cfg)
-    per_set = [split_blocks(days) for days in day_sets]
+    blocks = [[split_blocks(days) for days in job.sets] for job in jobs]
+    items: list[tuple[int, np.ndarray]] = []
+    where: dict[tuple[int, int], list[int]] = {}
+    for s in range(max((len(job.sets) for job in jobs), default=0)):
+        depth = max((len(b[s]) for b in blocks if s < len(b)), default=0)
+        for k in range(depth):
+            for j, b in enumerate(blocks):
+                if s < len(b) and k < len(b[s]):
+                    where.setdefault((j, s), []).append(len(items))
+                    items.append((j, b[s][k]))
     results = map_blocks(
-        optimize_block,
-        [b for blocks in per_set for b in blocks],
+        _day_sets_block,
+        items,
         cfg,
         rep,
         label="optimize",
-        plan=plan,
+        jobs=jobs,
         analysis_paths=analysis_paths,
         forecast_paths=forecast_paths,
-        issued_f_opt=issued or None,
-        day_stats=day_stats or None,
     )
-    out, start = [], 0
-    for blocks in per_set:
-        out.append(merge_blocks(results[start : start + len(blocks)]))
-        start += len(blocks)
-    return out
+    return [
+        [merge_blocks([results[i] for i in where.get((j, s), [])]) for s in range(len(job.sets))]
+        for j, job in enumerate(jobs)
+    ]

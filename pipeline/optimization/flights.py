@@ -53,9 +53,16 @@ class DayPlan:
 
     @property
     def n_band(self) -> int:
-        """Grid altitudes up to the first at or above h2 (all the optimisation needs)."""
+        """Grid altitudes up to the first at or above h2 (all the optimisation flies)."""
         n_below = int(np.searchsorted(self.altitude_m, self.h2_m, side="left"))
         return min(n_below + 1, self.altitude_m.size)
+
+    @property
+    def band(self) -> slice:
+        """The grid altitudes P_hat's band [h1, h2] is interpolated from: the last below
+        h1 to the first at or above h2 (Eq. 18)."""
+        below = int(np.searchsorted(self.altitude_m, self.h1_m, side="left"))
+        return slice(max(below - 1, 0), self.n_band)
 
     def t_h_s(self, free_lift) -> np.ndarray:
         """t_h at each free lift: t_h_hat / k (Eq. 11), shape (*free_lift.shape, A). [s]"""
@@ -93,9 +100,8 @@ FLOWN_EVERY = 8
 """Grid free lifts per flown one in :func:`fly_grid`. On the default world the interpolated
 trajectories are within 3 m of flown ones (P_hat within 1e-4, no decision changes)."""
 INTERPOLATION_TOLERANCE_M = 2.0
-"""A grid trajectory whose two cubic interpolations differ by more (anywhere up to the
-band's top) is flown [m]: near a sharp feature of the wind the position is not smooth in
-F_L."""
+"""A grid trajectory whose two cubic interpolations differ by more at an altitude of the
+band is flown [m]: near a sharp feature of the wind the position is not smooth in F_L."""
 
 
 def flown_free_lifts(free_lift: np.ndarray, reference_free_lift: float) -> np.ndarray:
@@ -129,11 +135,11 @@ def cubic_interpolation(nodes: np.ndarray, x: np.ndarray, shift: int = 0) -> np.
 
 
 def fly_grid(plan: DayPlan, forecast_field, launch_s, forecast_run, integrate=None):
-    """Forecast trajectories (lat, lon) (D, L, F, nb) [deg] of every (day, lead, free lift)
-    of the grid up to the band's top (``plan.n_band`` altitudes): the free lifts of
-    :func:`flown_free_lifts` flown in one call, the others interpolated (cubic in F_L), and
-    flown where the interpolation meets a trajectory that left the data (NaN) or its error
-    estimate exceeds INTERPOLATION_TOLERANCE_M.
+    """Forecast trajectories (lat, lon) (D, L, F, b) [deg] of every (day, lead, free lift)
+    of the grid at the altitudes of ``plan.band``: the free lifts of :func:`flown_free_lifts`
+    flown in one call, the others interpolated (cubic in F_L), and flown where the
+    interpolation meets a trajectory that left the data (NaN) or its error estimate exceeds
+    INTERPOLATION_TOLERANCE_M.
 
     launch_s (D,) [s since 1970-01-01 UTC]; forecast_run (D, L): the run of each (day, lead)
     in ``forecast_field`` (-1: no run, not flown, NaN).
@@ -147,8 +153,8 @@ def fly_grid(plan: DayPlan, forecast_field, launch_s, forecast_run, integrate=No
     flown = flown_free_lifts(f, plan.reference_free_lift)
 
     def fly_rows(rows: np.ndarray, free_lift_index: np.ndarray):
-        """Trajectories (r, nb) of the (day, lead) ``rows`` at the grid's free lifts."""
-        return fly(
+        """Trajectories (r, b) of the (day, lead) ``rows`` at the grid's free lifts."""
+        lat, lon = fly(
             integrate,
             forecast_field,
             launch_s[rows // n_leads],
@@ -156,6 +162,7 @@ def fly_grid(plan: DayPlan, forecast_field, launch_s, forecast_run, integrate=No
             t_h_grid[free_lift_index],
             run=forecast_run[rows],
         )
+        return lat[:, plan.band], lon[:, plan.band]
 
     runs = np.arange(n_days * n_leads)
     lat_n, lon_n = (
@@ -171,7 +178,7 @@ def fly_grid(plan: DayPlan, forecast_field, launch_s, forecast_run, integrate=No
         interpolated = []
         for shift in (0, 1):
             weights = cubic_interpolation(nodes, f, shift)
-            # (r, F, nb): no NaN among its four nodes
+            # (r, F, b): no NaN among its four nodes
             reached = (weights != 0.0).astype(float) @ left.astype(float) == 0.0
             interpolated.append([np.where(reached, weights @ a, np.nan) for a in (lat_0, lon_0)])
         (lat, lon), (lat_2, lon_2) = interpolated
@@ -184,7 +191,7 @@ def fly_grid(plan: DayPlan, forecast_field, launch_s, forecast_run, integrate=No
         rows, free_lift_index = np.nonzero(redo)
         if rows.size:
             lat[rows, free_lift_index], lon[rows, free_lift_index] = fly_rows(rows, free_lift_index)
-    shape = (n_days, n_leads, f.size, plan.n_band)
+    shape = (n_days, n_leads, f.size, lat.shape[-1])
     return lat.reshape(shape), lon.reshape(shape)
 
 
@@ -221,7 +228,7 @@ def optimize_days(
         from pipeline.trajectory import integrate_ascents as integrate
     launch_s = np.atleast_1d(np.asarray(launch_s, dtype=float))
     n_days, n_leads, f = launch_s.size, plan.leads_h.size, plan.free_lift
-    n_runs, nb = n_days * n_leads, plan.n_band
+    n_runs, band_of = n_days * n_leads, plan.band
     if forecast_run is None:
         forecast_run = np.arange(n_runs)
     if analysis_run is None:
@@ -230,12 +237,12 @@ def optimize_days(
     if grid is None:
         grid = fly_grid(plan, forecast_field, launch_s, forecast_run, integrate)
     lat, lon = grid
-    alt_b = plan.altitude_m[:nb]
-    t_h_grid = plan.t_h_s(f)[:, :nb]  # (F, nb)
+    alt_b = plan.altitude_m[band_of]
+    t_h_grid = plan.t_h_s(f)[:, band_of]  # (F, b)
     if gaussians is None:
         gaussians = plan.stats.gaussians()  # (L, A), the centre applied
     g_e, g_se, g_n, g_sn = gaussians
-    mean_e, std_e, mean_n, std_n = (s[..., :nb] for s in gaussians)  # (..., L, nb)
+    mean_e, std_e, mean_n, std_n = (s[..., band_of] for s in gaussians)  # (..., L, b)
     band = (plan.zones, alt_b, plan.h1_m, plan.h2_m)
     per_free_lift = (
         mean_e[..., None, :],
@@ -252,7 +259,8 @@ def optimize_days(
         w = ((x - f[j]) / (f[j + 1] - f[j]))[..., None]
         lat_x = lat[day_i, lead_i, j] * (1.0 - w) + lat[day_i, lead_i, j + 1] * w
         lon_x = lon[day_i, lead_i, j] * (1.0 - w) + lon[day_i, lead_i, j + 1] * w
-        return p_hat(lat_x, lon_x, plan.t_h_s(x)[..., :nb], mean_e, std_e, mean_n, std_n, *band)
+        t_h_x = plan.t_h_s(x)[..., band_of]
+        return p_hat(lat_x, lon_x, t_h_x, mean_e, std_e, mean_n, std_n, *band)
 
     f_opt, _, f_lo, f_hi = optimize_free_lift(
         f, p_grid, p_hat_at, plan.p0, plan.reference_free_lift

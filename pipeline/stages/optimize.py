@@ -32,7 +32,7 @@ from pipeline.errors import DataError, InputError
 from pipeline.io import products
 from pipeline.io.atomic import write_csv_atomic, write_netcdf_atomic
 from pipeline.io.manifest import update_manifest
-from pipeline.optimization.blocks import BlockResult, merge_blocks, optimize_day_sets
+from pipeline.optimization.blocks import BlockResult, DaySets, merge_blocks, optimize_day_sets
 from pipeline.optimization.plan import lead_stats, make_plan
 from pipeline.optimization.tables import decision_rows, optimize_dataset
 from pipeline.outputs import (
@@ -220,21 +220,31 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
     out = cfg.out_dir
     old = products.read_decisions_record(out / DECISIONS_NAME) if day is not None else None
     hours = cfg.schedule.window_hours if cfg.schedule.windowed else (None,)
-    parts = []
+    hour_jobs = []
     for hour in hours:
         stats = lead_stats(cfg, leads, alt, launch_hour=hour)
         thresholds = products.read_thresholds(out / THRESHOLDS_NAME, leads, launch_hour=hour)
         plan = make_plan(cfg, alt, leads, stats)
         camp, hist = hour_days(camp_all, hour), hour_days(hist_all, hour)
         folds = leave_one_winter_out(cfg, plan, hist, hour) if hist.size else None
-        campaign, history = optimize_day_sets(
-            cfg,
-            rep,
-            plan,
-            [camp, hist],
-            issued_f_opt(old, camp, leads),
-            day_stats=folds.day_stats if folds else None,
-        )
+        hour_jobs.append((hour, stats, thresholds, plan, folds, camp, hist))
+    optimised = optimize_day_sets(
+        cfg,
+        rep,
+        [
+            DaySets(
+                plan,
+                [camp, hist],
+                issued_f_opt(old, camp, leads),
+                folds.day_stats if folds else None,
+            )
+            for _, _, _, plan, folds, camp, hist in hour_jobs
+        ],
+    )
+    parts = []
+    for (hour, stats, thresholds, plan, folds, _, _), (campaign, history) in zip(
+        hour_jobs, optimised, strict=True
+    ):
         rows = decision_rows(cfg, campaign, thresholds, leads)
         rows = with_launch_hour(rows, campaign, hour, leads.size)
         h_rows = cv_rows = None

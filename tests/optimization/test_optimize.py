@@ -364,7 +364,7 @@ def test_decision_margins_are_those_of_the_p_hat_balloon(world_files, tmp_path):
 
 
 def every_free_lift_flown(plan, field, launch_s, forecast_run):
-    """The grid's trajectories (D, L, F, nb), each free lift flown."""
+    """The grid's trajectories (D, L, F, b) at the band's altitudes, each free lift flown."""
     from pipeline.trajectory import integrate_ascents
 
     f, nb = plan.free_lift, plan.n_band
@@ -377,7 +377,7 @@ def every_free_lift_flown(plan, field, launch_s, forecast_run):
         run=np.repeat(forecast_run.ravel(), f.size),
     )
     shape = (launch_s.size, plan.leads_h.size, f.size, nb)
-    return lat.reshape(shape), lon.reshape(shape)
+    return lat.reshape(shape)[..., plan.band], lon.reshape(shape)[..., plan.band]
 
 
 def distance_m(lat_a, lon_a, lat_b, lon_b):
@@ -387,10 +387,10 @@ def distance_m(lat_a, lon_a, lat_b, lon_b):
 
 
 def test_grid_trajectories_between_flown_free_lifts_are_interpolated(world_files):
-    """fly_grid flies about one free lift in 8 and interpolates the others: within 15 m of
-    their own flights in a world whose gridded wind jumps between 60 and 0 m/s from one
-    column to the next near 19 km (where the two stencils disagree, flown instead), and
-    within a metre below the levels of the jump (up to 16 km)."""
+    """fly_grid flies about one free lift in 8 and interpolates the others in the band
+    (19-21 km): within 15 m of their own flights, and mostly within centimetres, in a world
+    whose gridded wind jumps between 60 and 0 m/s from one column to the next near 19 km
+    (where the two stencils disagree, flown instead)."""
     from pipeline.atmosphere.wind_field import ForecastField
     from pipeline.io.readers import open_forecast
 
@@ -406,8 +406,7 @@ def test_grid_trajectories_between_flown_free_lifts_are_interpolated(world_files
     np.testing.assert_array_equal(lat[:, :, flown], want_lat[:, :, flown])
     assert np.isfinite(want_lat).all()
     error = distance_m(lat, lon, want_lat, want_lon)
-    below_16_km = plan.altitude_m[: plan.n_band] <= 16_000.0
-    assert 0.01 < error[..., below_16_km].max() < 1.0 and error.max() < 15.0
+    assert np.median(error) < 0.1 and 0.01 < error.max() < 15.0
 
 
 def test_interpolation_next_to_a_trajectory_that_left_the_data_is_flown():

@@ -16,7 +16,7 @@ from scipy.stats import binomtest
 from pipeline.config import load_config
 from pipeline.days import altitude_grid, history_days
 from pipeline.io import products
-from pipeline.optimization.blocks import optimize_day_sets
+from pipeline.optimization.blocks import DaySets, optimize_day_sets
 from pipeline.optimization.plan import lead_stats, make_plan
 from pipeline.outputs import lead_source
 from pipeline.report import Reporter
@@ -311,7 +311,8 @@ def test_each_winter_is_decided_with_the_other_winters_only(two_winters):
             std_north=fit_n.std,
         )  # fmt: skip
         days = err_days[(winters == w) & np.isin(err_days, history["day"].to_numpy())]
-        (result,) = optimize_day_sets(cfg, Reporter(-1), make_plan(cfg, alt, leads, stats), [days])
+        plan = make_plan(cfg, alt, leads, stats)
+        ((result,),) = optimize_day_sets(cfg, Reporter(-1), [DaySets(plan, [days])])
         mine = cv[cv["day"].isin(days)].sort_values(["day", "lead_h"], ascending=[True, False])
         assert mine["p_opt"].to_numpy() == pytest.approx(result.arrays["p_opt"].ravel(), abs=1e-12)
     merged = history.merge(cv, on=["day", "lead_h"], suffixes=("", "_of_cv"))
