@@ -7,6 +7,9 @@ data/bench-window-24h)."""
 
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
+
 from benchmarks.common import ROOT, derived_config, report, timed_stage
 from pipeline.config import load_config
 from pipeline.report import Reporter
@@ -25,8 +28,10 @@ def main() -> None:
         {"launch_hours_utc": str(list(range(0, 24, 2))), "synthetic": "false"},
     )
     ensure_world(load_config(full), Reporter(-1))
-    halves = [(s, *timed_stage(s, half)) for s in STAGES]
-    report("window_24h_default", GOAL_S, [(s, *timed_stage(s, full)) for s in STAGES], halves)
+    with tempfile.TemporaryDirectory() as tmp:  # fresh outputs: build-db computes every day
+        halves = [(s, *timed_stage(s, half, Path(tmp) / "half")) for s in STAGES]
+        stages = [(s, *timed_stage(s, full, Path(tmp) / "full")) for s in STAGES]
+    report("window_24h_default", GOAL_S, stages, halves)
 
 
 if __name__ == "__main__":

@@ -74,7 +74,10 @@ def _canonical(ds, what: str):
     wrapped = (lon + 180.0) % 360.0 - 180.0
     if not np.array_equal(wrapped, lon):
         ds = ds.assign_coords(lon=wrapped)
-    ds = ds.sortby("lon").sortby("lat").sortby("level", ascending=False)
+    for dim, ascending in (("lon", True), ("lat", True), ("level", False)):
+        step = np.diff(ds[dim].values.astype(np.float64))
+        if not np.all(step > 0 if ascending else step < 0):  # sortby builds graph layers
+            ds = ds.sortby(dim, ascending=ascending)
     if ds.sizes["level"] < 2 or ds.sizes["lat"] < 2 or ds.sizes["lon"] < 2:
         raise DataError(
             f"{what}: need at least 2 levels, latitudes and longitudes; got {dict(ds.sizes)}"
