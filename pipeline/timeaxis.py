@@ -37,6 +37,12 @@ def iso(t, unit: str = "s") -> str:
     return str(np.datetime_as_string(a.astype(f"datetime64[{unit}]")))
 
 
+def launch_label(t, windowed: bool) -> str:
+    """The name of a launch in manifests and messages: its date "2007-01-15", with the hour
+    in a launch window ("2007-01-15T06"), where the hours of a date are launches of their own."""
+    return iso(t, "h") if windowed else iso(t, "D")
+
+
 def iso_utc(t_s) -> np.ndarray:
     """Times [s since 1970] as ISO 8601 UTC text ``YYYY-MM-DDTHH:MM:SSZ`` (object array)."""
     secs = np.round(np.asarray(t_s, dtype=float)).astype(np.int64).astype("datetime64[s]")

@@ -20,7 +20,7 @@ from pipeline.outputs import (
     product_attrs,
     synthetic_label,
 )
-from pipeline.timeaxis import iso, iso_utc, step_seconds, to_datetime64, to_seconds
+from pipeline.timeaxis import iso, iso_utc, launch_label, step_seconds, to_datetime64, to_seconds
 
 from .conftest import write_config
 
@@ -39,6 +39,7 @@ def test_time_axis_round_trips_and_formats():
     assert step_seconds(np.array([3, 66], dtype="timedelta64[h]")).tolist() == [10800.0, 237600.0]
     assert iso(LAUNCH_S + 59.6) == "2007-01-15T06:01:00"  # rounded to the second
     assert iso(LAUNCH + np.timedelta64(59, "s"), "m") == "2007-01-15T06:00"  # truncated
+    assert [launch_label(LAUNCH, w) for w in (False, True)] == ["2007-01-15", "2007-01-15T06"]
     assert iso_utc([LAUNCH_S, LAUNCH_S - 18 * HOUR]).tolist() == [
         "2007-01-15T06:00:00Z",
         "2007-01-14T12:00:00Z",

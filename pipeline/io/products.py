@@ -27,6 +27,7 @@ from pipeline.outputs import (
     TRAJECTORIES_NAME,
 )
 from pipeline.stats.error_stats import BIAS_CORRECTED, VelocityErrorStats
+from pipeline.timeaxis import launch_label
 
 ACTUAL = "actual"
 """The source of trajectories.nc the others are compared with."""
@@ -158,9 +159,11 @@ def history_mask(cfg, db: TrajectoryDB) -> np.ndarray:
 def skipped_days(cfg, db: TrajectoryDB) -> dict[str, str]:
     """History/campaign days absent from the database or without an actual trajectory."""
     wanted = np.unique(np.concatenate([history_days(cfg), campaign_days(cfg)]))
-    out = {str(d)[:10]: f"not in {TRAJECTORIES_NAME}" for d in np.setdiff1d(wanted, db.day)}
+    windowed = cfg.schedule.windowed
+    missing = np.setdiff1d(wanted, db.day)
+    out = {launch_label(d, windowed): f"not in {TRAJECTORIES_NAME}" for d in missing}
     no_actual = ~np.isfinite(db.lat_deg[:, db.index(ACTUAL)]).any(axis=-1)
-    out.update({str(d)[:10]: "no actual trajectory" for d in db.day[no_actual]})
+    out.update({launch_label(d, windowed): "no actual trajectory" for d in db.day[no_actual]})
     return out
 
 

@@ -41,7 +41,7 @@ from pipeline.io.manifest import describe_inputs, update_manifest
 from pipeline.io.products import is_synthetic
 from pipeline.io.readers import check_region, open_cached
 from pipeline.outputs import TRAJECTORIES_NAME, lead_source, product_attrs, synthetic_label
-from pipeline.timeaxis import iso, to_seconds
+from pipeline.timeaxis import iso, launch_label, to_seconds
 from pipeline.trajectory import integrate_ascents
 
 BLOCK_DAYS = 32
@@ -132,7 +132,7 @@ def build_block(
     good = reason[ok] == ""
     days = np.asarray(days, dtype="datetime64[ns]")
     skipped = {
-        str(days[i].astype("datetime64[D]")): str(reason[i]) for i in np.flatnonzero(reason != "")
+        launch_label(days[i], sc.windowed): str(reason[i]) for i in np.flatnonzero(reason != "")
     }
     return BlockResult(days[ok][good], lat[good], lon[good], left[good], skipped)
 

@@ -43,6 +43,7 @@ from pipeline.outputs import (
 )
 from pipeline.recording.climatology import ClimatologyData, write_climatology_recording
 from pipeline.stats.probability import free_lift_grid, zone_bounds
+from pipeline.timeaxis import launch_label
 
 
 def climatology_plan(cfg) -> ClimatologyPlan:
@@ -179,7 +180,7 @@ def run(cfg, rep, **_options) -> list[Path]:
     for path in written:
         rep.wrote(path)
     skipped = {
-        f"{d}T{h:02d}": str(reason[i, j])
+        launch_label(np.datetime64(f"{d}T{h:02d}"), True): str(reason[i, j])
         for i, d in enumerate(dates)
         for j, h in enumerate(plan.hours)
         if reason[i, j]

@@ -54,6 +54,7 @@ from pipeline.outputs import (
 )
 from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.zones import zone_outcome
+from pipeline.timeaxis import launch_label
 from pipeline.verification.cross_validation import fold_statistics, fold_thresholds, winter_of
 
 
@@ -263,7 +264,12 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
     centre_reason = str(stats.attrs.get("centre_reason", ""))
     campaign = merge_blocks([p[2] for p in parts])
     history = merge_blocks([p[3] for p in parts])
-    skipped = {**campaign.skipped, **history.skipped}
+    skipped = {  # the launch's hour in a window: its dates repeat from hour to hour
+        launch_label(np.datetime64(f"{d}T{hour or 0:02d}"), cfg.schedule.windowed): why
+        for (hour, *_), part in zip(hour_jobs, parts, strict=True)
+        for result in part[2:4]
+        for d, why in result.skipped.items()
+    }
     if not campaign.days.size:
         raise DataError(
             f"{cfg.resolve(cfg.data.forecast)}: no campaign day could be optimised "

@@ -38,7 +38,9 @@ def _v(t, z, la, lo):
     return 4.0 * np.cos(np.radians(lo * 40)) + 6.0 * np.cos(t / 30000.0)
 
 
-def _config_text(data_dir: Path, out_dir: Path, history_end: str = "2005-01-13") -> str:
+def _config_text(
+    data_dir: Path, out_dir: Path, history_end: str = "2005-01-13", window: tuple = ()
+) -> str:
     return config_toml(
         schedule={
             "forecast_leads_h": [18, 6],
@@ -46,6 +48,7 @@ def _config_text(data_dir: Path, out_dir: Path, history_end: str = "2005-01-13")
             "history_end": history_end,
             "campaign_start": "2005-01-14",
             "campaign_end": "2005-01-15",
+            **({"launch_hours_utc": list(window)} if window else {}),
         },
         data={"analysis": f"{data_dir}/analysis_*.nc", "forecast": f"{data_dir}/forecast_*.nc"},
         stats={"altitude_step_m": 500.0, "altitude_top_m": 25000.0},
@@ -170,6 +173,9 @@ def test_missing_forecast_skips_that_day_and_lists_it(tmp_path, world):
     skipped = _manifest(cfg)["skipped"]
     assert list(skipped) == ["2005-01-12"]
     assert "forecast init 2005-01-12T00:00:00 (fc-06) missing" in skipped["2005-01-12"]
+    window = _cfg(tmp_path / "window", data, window=(6,))  # a window names the launch hour
+    build_db.run(window, Reporter(-1))
+    assert list(_manifest(window)["skipped"]) == ["2005-01-12T06"]
 
 
 def test_rerun_computes_only_new_days(tmp_path, world):
