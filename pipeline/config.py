@@ -63,6 +63,12 @@ class Schedule:
     """The launch window, hours UTC (DESIGN 4.8); () = ``(launch_hour_utc,)``, one hour."""
 
     @property
+    def leads_longest_first(self) -> tuple[int, ...]:
+        """``forecast_leads_h`` from the longest lead to the shortest, the order of every
+        per-lead output. [h]"""
+        return tuple(sorted(self.forecast_leads_h, reverse=True))
+
+    @property
     def window_hours(self) -> tuple[int, ...]:
         """The launch hours of the window, ascending. [h UTC]"""
         return tuple(sorted(self.launch_hours_utc)) or (self.launch_hour_utc,)

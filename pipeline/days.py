@@ -71,8 +71,7 @@ def altitude_grid(stats: Stats, site_altitude_m: float = 0.0) -> np.ndarray:
 
 def source_names(schedule: Schedule) -> list[str]:
     """Trajectory sources in database order: "sounding", "fc-66" ... "fc-06", "actual"."""
-    leads = sorted(schedule.forecast_leads_h, reverse=True)
-    return ["sounding", *[lead_source(lead) for lead in leads], "actual"]
+    return ["sounding", *[lead_source(lead) for lead in schedule.leads_longest_first], "actual"]
 
 
 def reference_ascent(cfg: Config, altitude_m: np.ndarray) -> AscentProfile:

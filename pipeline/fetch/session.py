@@ -102,8 +102,7 @@ def usable_now(requests: list[Request], cfg, now_s: float) -> tuple[list[Request
     keep, late = [], 0
     for r in requests:
         if r.outputs:
-            latency_s = source_module(r.source).LATENCY_S
-            ready = [i for i, t in enumerate(r.times_s) if t + latency_s <= now_s]
+            ready = [i for i in range(len(r.files)) if available_at(r.only([i]), cfg) <= now_s]
             keep += [r.only(ready)] if ready else []
             late += len(r.files) - len(ready)
         elif available_at(r, cfg) <= now_s:

@@ -33,8 +33,8 @@ class BlockResult:
     """Launch datetimes (d,) datetime64[ns]."""
     arrays: dict[str, np.ndarray]
     """:func:`pipeline.optimization.flights.optimize_days` output, each (d, L, ...)."""
-    skipped: dict[str, str]
-    """{YYYY-MM-DD: reason}"""
+    skipped: dict[np.datetime64, str]
+    """{launch datetime: reason} (named by :func:`pipeline.timeaxis.launch_label`)"""
     cross_validated: dict[str, np.ndarray] | None = None
     """The same days optimised with each day's own statistics (``day_stats`` of
     :func:`optimize_block`), on the same flights of the grid; None without them."""
@@ -73,7 +73,7 @@ def optimize_block(
     launch_s = to_seconds(days)
     fc_reason, inits = forecast_availability(launch_s, flight_s, fc, plan.leads_h)
     some = (fc_reason == "").any(axis=1)
-    skipped = {str(d)[:10]: fc_reason[i, 0] for i, d in enumerate(days) if not some[i]}
+    skipped = {d: fc_reason[i, 0] for i, d in enumerate(days) if not some[i]}
     days, launch_s, fc_reason = days[some], launch_s[some], fc_reason[some]
     inits_s = np.stack([inits[lead][some] for lead in plan.leads_h], axis=1)  # (D, L)
     if days.size == 0:

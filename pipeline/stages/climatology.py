@@ -180,7 +180,7 @@ def run(cfg, rep, **_options) -> list[Path]:
     for path in written:
         rep.wrote(path)
     skipped = {
-        launch_label(np.datetime64(f"{d}T{h:02d}"), True): str(reason[i, j])
+        launch_label(d + np.timedelta64(int(h), "h"), True): str(reason[i, j])
         for i, d in enumerate(dates)
         for j, h in enumerate(plan.hours)
         if reason[i, j]

@@ -193,7 +193,7 @@ def cross_validated_rows(cfg, history: BlockResult, folds: Folds, hour: int | No
     """decisions_cv.csv rows (DESIGN 4.7): each winter's days, optimised with the other
     winters' statistics (``history.cross_validated``), decided with their thresholds;
     no-data rows when the history has one winter."""
-    leads = np.array(sorted(cfg.schedule.forecast_leads_h, reverse=True), dtype=np.int64)
+    leads = np.array(cfg.schedule.leads_longest_first, dtype=np.int64)
     if history.cross_validated is None:
         raise RuntimeError("optimize: the history was optimised without its fold statistics")
     cv = BlockResult(history.days, history.cross_validated, {})
@@ -215,7 +215,7 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
     """Optimise every campaign day (or ``day``), launch hour of the window and lead; write
     decisions.csv, optimize.nc (and optimize_history.csv on a full run)."""
     t0 = time.monotonic()
-    leads = np.array(sorted(cfg.schedule.forecast_leads_h, reverse=True), dtype=np.int64)
+    leads = np.array(cfg.schedule.leads_longest_first, dtype=np.int64)
     alt = altitude_grid(cfg.stats, cfg.site.altitude_m)
     camp_all, hist_all = _select_days(cfg, day)
     out = cfg.out_dir
@@ -264,16 +264,15 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
     centre_reason = str(stats.attrs.get("centre_reason", ""))
     campaign = merge_blocks([p[2] for p in parts])
     history = merge_blocks([p[3] for p in parts])
-    skipped = {  # the launch's hour in a window: its dates repeat from hour to hour
-        launch_label(np.datetime64(f"{d}T{hour or 0:02d}"), cfg.schedule.windowed): why
-        for (hour, *_), part in zip(hour_jobs, parts, strict=True)
-        for result in part[2:4]
-        for d, why in result.skipped.items()
+    windowed = cfg.schedule.windowed
+    skipped = {
+        launch_label(d, windowed): why for d, why in {**campaign.skipped, **history.skipped}.items()
     }
     if not campaign.days.size:
+        some = [f"{launch_label(d, windowed)}: {why}" for d, why in campaign.skipped.items()]
         raise DataError(
             f"{cfg.resolve(cfg.data.forecast)}: no campaign day could be optimised "
-            f"({'; '.join(f'{k}: {v}' for k, v in list(campaign.skipped.items())[:3])})"
+            f"({'; '.join(some[:3])})"
         )
     rows = pd.concat([p[4] for p in parts], ignore_index=True)
     rows = rows.sort_values(["day", "lead_h"], ascending=[True, False], kind="stable")

@@ -322,7 +322,7 @@ def run(cfg, rep, **_options) -> list[Path]:
 
     t0 = time.monotonic()
     out = cfg.out_dir
-    leads = np.array(sorted(cfg.schedule.forecast_leads_h, reverse=True), dtype=np.int64)
+    leads = np.array(cfg.schedule.leads_longest_first, dtype=np.int64)
     alt = altitude_grid(cfg.stats, cfg.site.altitude_m)
     samples = {
         "history_cv": read_sample(out / DECISIONS_CV_NAME, "p_opt", rep),
