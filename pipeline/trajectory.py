@@ -18,6 +18,10 @@ that is uniform in space and linear in time or altitude. With the default 250 m 
 substeps=1 a step is 20-60 s of flight; tests/test_trajectory.py measures the difference
 against 16 substeps.
 
+A field with an ``ascents`` method (the pressure-level fields) runs this scheme compiled,
+one trajectory at a time (:mod:`pipeline.atmosphere.level_kernels`); any other field is
+stepped here, all trajectories at once, through its ``wind`` or ``sample``.
+
 A trajectory stops (NaN from that altitude on) at the first step whose evaluation point is
 outside the field (above its top level, outside its region or time span) or whose t_h is
 NaN (above the balloon's ceiling); the first kind is flagged in ``left_data``. So a
@@ -94,9 +98,13 @@ def integrate_ascents(
     if m > 1 and np.any(np.diff(altitude_m) <= 0):
         raise ValueError("altitude_m must be strictly ascending")
     run = None if run is None else np.broadcast_to(np.asarray(run, dtype=np.int64), (n,))
-    wind = _wind_function(field)
-
     z_nodes = np.concatenate([[float(launch_altitude_m)], altitude_m])
+    ascents = getattr(field, "ascents", None)
+    if ascents is not None:  # the compiled scheme of a pressure-level field
+        t_nodes = np.concatenate([np.zeros((n, 1)), t_h], axis=1)
+        return Trajectories(*ascents(launch_s, lat, lon, run, z_nodes, t_nodes, substeps))
+
+    wind = _wind_function(field)
     # (m + 1, n) and (m, n): one contiguous row per altitude node (transposed at the end)
     t_nodes = np.ascontiguousarray(np.concatenate([np.zeros((n, 1)), t_h], axis=1).T)
     out_lat = np.full((m, n), np.nan)

@@ -52,7 +52,7 @@ def pause_at(step: str) -> None:
 def _preload() -> list[str]:
     """The modules the forkserver imports once: this one, every command's module and the
     libraries they import when called."""
-    lazy = ["netCDF4", "matplotlib.pyplot", "scoringrules"]
+    lazy = ["netCDF4", "matplotlib.pyplot"]
     return [__name__, *(stage.module for stage in STAGES.values()), *lazy]
 
 

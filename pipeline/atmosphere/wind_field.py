@@ -26,7 +26,8 @@ Interpolation, per run:
 
 Outside points get ``inside=False`` and NaN values: nothing is extrapolated silently.
 The hot arrays are float32, C-contiguous, laid out (run, time, lat, lon, level) so that a
-column is contiguous; no xarray object is touched while sampling.
+column is contiguous; sampling and ascents run compiled, point by point
+(:mod:`pipeline.atmosphere.level_kernels`), and touch no xarray object.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from pipeline.atmosphere.level_kernels import interpolate_points, midpoint_ascents
 from pipeline.atmosphere.snapshots import VARIABLES, load_snapshots
 from pipeline.atmosphere.standard import geometric_altitude_m
 from pipeline.constants import R_DRY_AIR_J_KG_K
@@ -85,6 +87,11 @@ def _canonical(ds, what: str):
     return ds
 
 
+def _kernel_array(a, dtype=np.float64) -> np.ndarray:
+    """``a`` as the compiled kernels take it (C-contiguous, writable: one compiled version)."""
+    return np.require(a, dtype=dtype, requirements=["C_CONTIGUOUS", "WRITEABLE"])
+
+
 class _PressureLevelField:
     """Runs of snapshots on pressure levels, sampled by (time, altitude, lat, lon, run)."""
 
@@ -104,10 +111,10 @@ class _PressureLevelField:
         nrun, nt = times_s.shape
         self.times_s = np.ascontiguousarray(times_s, dtype=np.float64)
         self.counts = np.asarray(counts, dtype=np.int64)
-        self.span_s = np.asarray(span_s, dtype=np.float64)
+        self.span_s = np.ascontiguousarray(span_s, dtype=np.float64)
         self.level_pa = np.asarray(level_pa, dtype=np.float64)
-        lat = np.asarray(lat_deg, dtype=np.float64)
-        lon = np.asarray(lon_deg, dtype=np.float64)
+        lat = np.ascontiguousarray(lat_deg, dtype=np.float64)
+        lon = np.ascontiguousarray(lon_deg, dtype=np.float64)
         height = geometric_altitude_m(arrays["zg"]).astype(np.float32)
         u, v, temp = arrays["u"], arrays["v"], arrays["t"]
         self.finite_run = np.all(
@@ -132,182 +139,66 @@ class _PressureLevelField:
             return np.ascontiguousarray(np.moveaxis(a, 2, -1).reshape(-1, a.shape[2]))
 
         h_col = columns(height)
-        self._height = h_col
-        self._huv = np.ascontiguousarray(
-            np.stack([h_col, columns(u), columns(v)], axis=-1).reshape(-1, 3)
-        )
-        self._temp = columns(temp).reshape(-1)
         finite_h = np.where(np.isfinite(h_col), h_col, np.nan)
-        self._h_min = np.nanmin(finite_h, axis=0).astype(np.float64)
-        self._h_max = np.nanmax(finite_h, axis=0).astype(np.float64)
-        self._ln_p = np.log(self.level_pa)
-        self._nlev = height.shape[2]
-        self._shape = (nrun, nt, lat.size, lon.size)
-        # Flattened run times offset per run, for one vectorised searchsorted (see _time).
-        self._t0 = float(self.times_s.min())
-        self._t_off = float(self.times_s.max() - self._t0) + 1.0
-        self._keys = ((self.times_s - self._t0) + np.arange(nrun)[:, None] * self._t_off).ravel()
-        self._t_first = self.times_s[:, 0]
-        self._t_last = self.times_s[np.arange(nrun), self.counts - 1]
-        self._s_max = np.maximum(self.counts - 2, 0)
-        self._has_next = (self.counts > 1).astype(np.int64)
-        self._by_level = None
+        t0 = float(self.times_s.min())
+        t_off = float(self.times_s.max() - t0) + 1.0
+        self._kernel_arrays = tuple(
+            a if isinstance(a, float) else _kernel_array(a, a.dtype)
+            for a in (
+                self.times_s,
+                self.span_s,
+                # run times offset per run, flattened: one searchsorted finds run and snapshot
+                ((self.times_s - t0) + np.arange(nrun)[:, None] * t_off).ravel(),
+                np.maximum(self.counts - 2, 0),
+                (self.counts > 1).astype(np.int64),
+                self.times_s[:, 0],
+                self.times_s[np.arange(nrun), self.counts - 1],
+                t0,
+                t_off,
+                lat,
+                lon,
+                np.nanmin(finite_h, axis=0).astype(np.float64),
+                np.nanmax(finite_h, axis=0).astype(np.float64),
+                h_col,
+                np.stack([h_col, columns(u), columns(v)], axis=-1).astype(np.float32),
+                columns(temp).astype(np.float32),
+                np.log(self.level_pa),
+            )
+        )
+        """The field as :mod:`pipeline.atmosphere.level_kernels` takes it."""
 
     @property
     def n_runs(self) -> int:
-        return self._shape[0]
+        return self.times_s.shape[0]
 
-    # ------------------------------------------------------------------ locating a point
     def _run(self, run, n: int) -> np.ndarray:
         if run is None:
             if self.n_runs != 1:
                 raise ValueError(f"this field holds {self.n_runs} runs: pass run=index")
             return np.zeros(n, dtype=np.int64)
-        r = np.broadcast_to(np.asarray(run, dtype=np.int64), (n,))
+        r = _kernel_array(np.broadcast_to(np.asarray(run), (n,)), np.int64)
         if r.size and (r.min() < 0 or r.max() >= self.n_runs):
             raise ValueError(f"run index out of range 0..{self.n_runs - 1}")
         return r
 
-    def _time(self, t_s: np.ndarray, r: np.ndarray):
-        """Snapshot indices s0, s1 and weight of s1 within run r; inside the run's span."""
-        inside = (t_s >= self.span_s[r, 0]) & (t_s <= self.span_s[r, 1])
-        tq = np.minimum(np.maximum(t_s, self._t_first[r]), self._t_last[r])
-        key = (tq - self._t0) + r * self._t_off
-        nt = self._shape[1]
-        s0 = np.searchsorted(self._keys, key, side="right") - 1 - r * nt
-        s0 = np.minimum(np.maximum(s0, 0), self._s_max[r])
-        s1 = s0 + self._has_next[r]
-        ta, tb = self.times_s[r, s0], self.times_s[r, s1]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            w = np.where(tb > ta, (tq - ta) / (tb - ta), 0.0)
-        return s0, s1, w, inside
-
-    @staticmethod
-    def _axis(coord: np.ndarray, q: np.ndarray):
-        i = np.minimum(np.maximum(np.searchsorted(coord, q, side="right") - 1, 0), coord.size - 2)
-        w = (q - coord[i]) / (coord[i + 1] - coord[i])
-        return i, w, (q >= coord[0]) & (q <= coord[-1])
-
-    def _columns(self, t_s, lat_deg, lon_deg, r):
-        """The 8 surrounding columns (n, 8) and their weights (n, 8); inside (n,)."""
-        nrun, nt, ny, nx = self._shape
-        s0, s1, wt, inside = self._time(t_s, r)
-        yi, wy, in_y = self._axis(self.lat_deg, lat_deg)
-        lon_q = self.lon_deg[0] + np.mod(lon_deg - self.lon_deg[0], 360.0)
-        xi, wx, in_x = self._axis(self.lon_deg, lon_q)
-        inside &= in_y & in_x
-        base = ((r * nt + s0) * ny + yi) * nx + xi
-        cols = np.empty((base.size, 8), dtype=np.int64)
-        np.add(base[:, None], np.array([0, 1, nx, nx + 1]), out=cols[:, :4])
-        np.add(cols[:, :4], ((s1 - s0) * (ny * nx))[:, None], out=cols[:, 4:])
-        wyx = np.stack([(1 - wy) * (1 - wx), (1 - wy) * wx, wy * (1 - wx), wy * wx], axis=-1)
-        weights = np.empty((base.size, 8))
-        np.multiply(wyx, (1 - wt)[:, None], out=weights[:, :4])
-        np.multiply(wyx, wt[:, None], out=weights[:, 4:])
-        return cols, weights, inside
-
-    def _vertical(self, cols: np.ndarray, z: np.ndarray):
-        """Lower level index, weight (unclipped) and above-top flag per column, at altitude z."""
-        nlev = self._nlev
-        # Levels below z in every column of the field, and levels below z in some column:
-        # only the levels in between need a look at the column itself.
-        k_sure = np.searchsorted(self._h_max, z, side="right")
-        k_some = np.searchsorted(self._h_min, z, side="right")
-        n_amb = k_some - k_sure
-        zc = z[:, None]
-        k = np.broadcast_to(k_sure[:, None], cols.shape).copy()
-        for a in range(int(n_amb.max()) if n_amb.size else 0):
-            lev = np.minimum(k_sure + a, nlev - 1)
-            below = self._height[cols, lev[:, None]] <= zc
-            k += below & (a < n_amb)[:, None]
-        lower = np.minimum(np.maximum(k - 1, 0), nlev - 2)
-        idx = cols * nlev + lower
-        g0 = self._huv[idx]
-        g1 = self._huv[idx + 1]
-        w = (zc - g0[..., 0]) / (g1[..., 0] - g0[..., 0])
-        return idx, lower, w, g0, g1
-
-    def _level_major(self):
-        """Height, u, v as (level, column) float32 rows and their level-to-level differences,
-        built on first use (only the one-altitude path of :meth:`wind` needs them)."""
-        if self._by_level is None:
-            h, u, v = (
-                np.ascontiguousarray(a.T)
-                for a in np.moveaxis(self._huv.reshape(-1, self._nlev, 3), -1, 0)
-            )
-            self._by_level = (h, u, v, np.diff(h, axis=0), np.diff(u, axis=0), np.diff(v, axis=0))
-        return self._by_level
-
-    def _level(self, z_m: float):
-        """u, v (n_columns,) [m s-1] of every column at one altitude and its above-top flag.
-
-        The same arithmetic as :meth:`_vertical` (hence the same values), once per column: the
-        fast path of :meth:`wind` when the points share one altitude (an altitude step of
-        many trajectories) and outnumber the field's columns.
-        """
-        nlev = self._nlev
-        h, u, v, dh, du, dv = self._level_major()
-        z = np.float64(z_m)
-        k_sure = int(np.searchsorted(self._h_max, z, side="right"))
-        k_some = int(np.searchsorted(self._h_min, z, side="right"))
-        first = min(max(k_sure - 1, 0), nlev - 2)
-        last = min(max(k_some - 1, 0), nlev - 2)
-        if last > first:  # columns differ in which layer holds z
-            k = np.full(h.shape[1], k_sure, dtype=np.int64)
-            for lev in range(k_sure, min(k_some, nlev)):
-                k += h[lev] <= z
-            lower = np.minimum(np.maximum(k - 1, 0), nlev - 2)
-        out = None
-        for c in range(first, last + 1):
-            w = (z - h[c]) / dh[c]
-            wv = np.minimum(np.maximum(w, 0.0), 1.0)
-            layer = (u[c] + wv * du[c], v[c] + wv * dv[c], w > 1.0)
-            if out is None:
-                out = layer
-            else:
-                here = lower == c
-                out = tuple(np.where(here, a, b) for a, b in zip(layer, out, strict=True))
-        return out
+    def _points(self, t_s, alt_m, lat_deg, lon_deg, run, full: bool):
+        """u, v, T, ln p and inside at the flattened points; the broadcast shape."""
+        arrays = np.broadcast_arrays(t_s, alt_m, lat_deg, lon_deg)
+        t_s, alt_m, lat_deg, lon_deg = (np.array(a, dtype=np.float64).ravel() for a in arrays)
+        n = t_s.size
+        out = np.empty((4, n))
+        inside = np.empty(n, dtype=bool)
+        interpolate_points(
+            self._kernel_arrays, t_s, alt_m, lat_deg, lon_deg, self._run(run, n), full,
+            *out, inside,
+        )  # fmt: skip
+        return out, inside, arrays[0].shape
 
     # ------------------------------------------------------------------ public sampling
-    def _interpolate(self, t_s, alt_m, lat_deg, lon_deg, run):
-        """Shared first half of :meth:`wind` and :meth:`sample` on flattened points."""
-        t_s, alt_m, lat_deg, lon_deg = (
-            np.asarray(a, dtype=np.float64).ravel()
-            for a in np.broadcast_arrays(t_s, alt_m, lat_deg, lon_deg)
-        )
-        r = self._run(run, t_s.size)
-        cols, weights, inside = self._columns(t_s, lat_deg, lon_deg, r)
-        idx, lower, w, g0, g1 = self._vertical(cols, alt_m)
-        inside &= ~np.any(w > 1.0, axis=-1)
-        wv = np.minimum(np.maximum(w, 0.0), 1.0)
-        uv = g0[..., 1:] + wv[..., None] * (g1[..., 1:] - g0[..., 1:])  # (n, 8, 2)
-        u = np.einsum("nc,nc->n", weights, uv[..., 0])
-        v = np.einsum("nc,nc->n", weights, uv[..., 1])
-        return u, v, inside, (weights, idx, lower, w, wv)
-
     def wind(self, t_s, alt_m, lat_deg, lon_deg, run=None):
         """Eastward and northward wind [m s-1] and ``inside`` (flattened points; the fast
-        path of :meth:`sample`, same arguments, same values, no NaN masking).
-
-        With one altitude for all points and more corner columns (8 per point) than the
-        field holds, the field is interpolated to that altitude once per column
-        (:meth:`_level`) and only the horizontal and time weights are applied per point.
-        """
-        n = int(np.prod(np.broadcast_shapes(*(np.shape(a) for a in (t_s, lat_deg, lon_deg)))))
-        if np.ndim(alt_m) != 0 or 8 * n < self._height.shape[0]:
-            u, v, inside, _ = self._interpolate(t_s, alt_m, lat_deg, lon_deg, run)
-            return u, v, inside
-        t_s, lat_deg, lon_deg = (
-            np.asarray(a, dtype=np.float64).ravel()
-            for a in np.broadcast_arrays(t_s, lat_deg, lon_deg)
-        )
-        cols, weights, inside = self._columns(t_s, lat_deg, lon_deg, self._run(run, n))
-        u_level, v_level, above = self._level(float(alt_m))
-        if above.any():
-            inside &= ~np.any(above[cols], axis=-1)
-        u = np.einsum("nc,nc->n", weights, u_level[cols])
-        v = np.einsum("nc,nc->n", weights, v_level[cols])
+        path of :meth:`sample`, same arguments, same values, no NaN masking)."""
+        (u, v, _, _), inside, _ = self._points(t_s, alt_m, lat_deg, lon_deg, run, False)
         return u, v, inside
 
     def sample(self, t_s, alt_m, lat_deg, lon_deg, run=None) -> FieldSample:
@@ -317,20 +208,27 @@ class _PressureLevelField:
         [deg] (any longitude convention); run: index of each point's run (None if one run).
         Arrays broadcast to one shape; NaN values where ``inside`` is False.
         """
-        shape = np.broadcast_shapes(*(np.shape(a) for a in (t_s, alt_m, lat_deg, lon_deg)))
-        u, v, inside, (weights, idx, lower, w, wv) = self._interpolate(
-            t_s, alt_m, lat_deg, lon_deg, run
-        )
-        t0, t1 = self._temp[idx], self._temp[idx + 1]
-        temp = np.einsum("nc,nc->n", weights, t0 + wv * (t1 - t0))
-        wp = np.minimum(w, 1.0)  # no clip below: ln p continues below the lowest level
-        ln_p = self._ln_p[lower] + wp * (self._ln_p[lower + 1] - self._ln_p[lower])
-        p = np.exp(np.einsum("nc,nc->n", weights, ln_p))
+        (u, v, temp, ln_p), inside, shape = self._points(t_s, alt_m, lat_deg, lon_deg, run, True)
+        p = np.exp(ln_p)
         rho = p / (R_DRY_AIR_J_KG_K * temp)
         u, v, temp, p, rho = (
             np.where(inside, a, np.nan).reshape(shape) for a in (u, v, temp, p, rho)
         )
         return FieldSample(u, v, temp, p, rho, inside.reshape(shape))
+
+    def ascents(self, launch_s, lat0, lon0, run, z_nodes, t_nodes, substeps: int):
+        """:func:`pipeline.trajectory.integrate_ascents` through this field, compiled: lat,
+        lon (n, m) [deg] and the (n,) left-data flags; t_nodes (n, m + 1) [s] at z_nodes."""
+        n, m = t_nodes.shape[0], z_nodes.size - 1
+        out_lat, out_lon = np.full((n, m), np.nan), np.full((n, m), np.nan)
+        launch_s, lat0, lon0, z_nodes, t_nodes = (
+            _kernel_array(a) for a in (launch_s, lat0, lon0, z_nodes, t_nodes)
+        )
+        left = midpoint_ascents(
+            self._kernel_arrays, launch_s, lat0, lon0, self._run(run, n), z_nodes, t_nodes,
+            int(substeps), out_lat, out_lon,
+        )  # fmt: skip
+        return out_lat, out_lon, left
 
 
 def _bracket(times_s: np.ndarray, start_s: np.ndarray, end_s: np.ndarray, what: str):

@@ -7,8 +7,7 @@
 - Energy score (Gneiting & Raftery 2007, JASA 102 Eq. 22), ES = E|X - y| - E|X - X'| / 2,
   of the predicted position at an altitude (h1, h2): the statistical forecast N(prediction
   + centre shift, diag(sigma_e t_h)^2) of Eq. (12), drawn as a fixed ensemble, against the
-  raw forecast (a point: ES is the distance to the actual position). scoringrules'
-  ``es_ensemble`` (its energy score), numpy backend. [km]
+  raw forecast (a point: ES is the distance to the actual position). [km]
 Errors are in velocity-error space (Eq. 1: position error = e t_h), as in
 :mod:`pipeline.stats.calibration`.
 """
@@ -72,8 +71,6 @@ def energy_scores(error_east_m, error_north_m, shift_m, spread_m) -> tuple[float
     the statistical forecast's centre shift (mean error t_h, or zeros) [m]; spread_m (N, 2):
     its std sigma_e t_h east and north [m].
     """
-    import scoringrules
-
     obs = np.stack([error_east_m, error_north_m], axis=-1) / 1e3
     shift = np.asarray(shift_m, dtype=float) / 1e3
     spread = np.asarray(spread_m, dtype=float) / 1e3
@@ -81,7 +78,22 @@ def energy_scores(error_east_m, error_north_m, shift_m, spread_m) -> tuple[float
     ok &= np.isfinite(spread).all(axis=-1)
     if not ok.any():
         return float("nan"), float("nan"), 0
-    ens = shift[ok, None, :] + spread[ok, None, :] * standard_ensemble()[None]  # (N, M, 2)
-    es_stat = scoringrules.es_ensemble(obs[ok], ens, estimator="fair", backend="numpy")
+    z = standard_ensemble()
+    ens = shift[ok, None, :] + spread[ok, None, :] * z[None]  # (N, M, 2)
+    es_stat = fair_energy_score(obs[ok], ens, spread[ok], z)
     es_raw = np.hypot(obs[ok, 0], obs[ok, 1])
     return float(np.mean(es_stat)), float(np.mean(es_raw)), int(ok.sum())
+
+
+def fair_energy_score(obs, ens, spread, z) -> np.ndarray:
+    """The fair (unbiased) energy score of ensembles ens (N, M, 2) = shift + spread z at obs
+    (N, 2): mean_m |x_m - y| - sum_{m<j} |x_m - x_j| / (M (M - 1)) (Gneiting & Raftery 2007
+    Eq. 22 with E|X - X'| estimated over the M (M - 1) ordered pairs). The pair distances
+    are those of the standard ensemble z (M, 2) scaled per axis by spread (N, 2): no
+    (N, M, M) array."""
+    m = z.shape[0]
+    to_obs = np.hypot(*np.moveaxis(ens - obs[:, None, :], -1, 0)).mean(axis=1)
+    i, j = np.triu_indices(m, 1)
+    dz = z[i] - z[j]  # (P, 2)
+    pairs = np.hypot(spread[:, None, 0] * dz[None, :, 0], spread[:, None, 1] * dz[None, :, 1])
+    return to_obs - pairs.sum(axis=1) / (m * (m - 1))

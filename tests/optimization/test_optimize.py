@@ -13,6 +13,7 @@ from pipeline.optimization.blocks import optimize_block
 from pipeline.optimization.flights import DayPlan, flown_free_lifts, fly, fly_grid, optimize_days
 from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.probability import free_lift_grid, optimize_free_lift
+from pipeline.trajectory import integrate_ascents
 from tests.conftest import analysis_world, perfect_forecast
 
 # the module's fixtures build one world: its tests stay on one xdist worker (make test)
@@ -287,8 +288,19 @@ def test_a_block_of_days_equals_the_days_one_by_one(world_files):
     assert np.isnan(block.arrays["lon_actual"][4]).all()
 
 
-def test_one_altitude_wind_path_equals_the_per_point_path(world_files):
-    """The fast path of ``wind`` (all points at one altitude) gives the per-point values."""
+class _WindOnly:
+    """A field seen through ``wind`` alone: integrate_ascents steps it with its generic
+    (numpy) loop instead of the field's compiled ``ascents``."""
+
+    def __init__(self, field):
+        self.wind = field.wind
+
+
+def test_compiled_ascents_equal_the_generic_scheme(world_files):
+    """The compiled midpoint ascents through a forecast field of several runs equal the
+    generic loop stepping the same field's ``wind``: positions to 1e-12 deg, the same
+    altitudes reached and the same left-data flags, for ascents that leave the region or
+    the run's span, rise to the top and stop at a ceiling."""
     from pipeline.atmosphere.wind_field import ForecastField
     from pipeline.io.readers import open_forecast
 
@@ -296,22 +308,25 @@ def test_one_altitude_wind_path_equals_the_per_point_path(world_files):
     ds = open_forecast([str(p) for p in f_paths], check=False)
     field = ForecastField.from_dataset(ds, days[:2] - 6 * HOUR)
     rng = np.random.default_rng(3)
-    n = field.n_runs * 2 * 9 * 13  # 8 corner columns per point: more than the field holds
+    n = 400
     run = rng.integers(0, field.n_runs, n)
-    t_s = to_seconds(days[:2])[run] + rng.uniform(0, 5 * 3600, n)
-    lat, lon = rng.uniform(37.9, 42.1, n), rng.uniform(7.9, 14.1, n)
-    assert 8 * n > field._height.shape[0]  # the fast path applies
-    n_inside = []
-    for z in (-400.0, 250.0, 12_345.0, 19_000.0, 26_000.0, 40_000.0):
-        fast = field.wind(t_s, z, lat, lon, run=run)
-        slow = field.wind(t_s, np.full(n, z), lat, lon, run=run)
-        np.testing.assert_array_equal(fast[2], slow[2])
-        inside = slow[2]
-        n_inside.append(int(inside.sum()))
-        for a, b in zip(fast[:2], slow[:2], strict=True):
-            np.testing.assert_allclose(a[inside], b[inside], rtol=0, atol=1e-12)
-    # points outside the region, then above the top in some columns, then in all
-    assert 0.8 * n < n_inside[2] < n and n_inside[4] < n_inside[3] and n_inside[5] == 0
+    launch = to_seconds(days[:2])[run] + rng.uniform(-1800, 5 * 3600, n)
+    lat, lon = rng.uniform(38.5, 41.5, n), rng.uniform(8.5, 13.5, n)
+    grid = np.arange(250.0, 30_001.0, 250.0)
+    t_h = grid / rng.uniform(2.0, 9.0, n)[:, None]  # 2-9 m/s: some runs end mid-ascent
+    t_h[:50, 60:] = np.nan  # a ceiling at 15 km
+    for substeps in (1, 3):
+        fast = integrate_ascents(field, launch, lat, lon, grid, t_h, run, substeps=substeps)
+        slow = integrate_ascents(_WindOnly(field), launch, lat, lon, grid, t_h, run,
+                                 substeps=substeps)  # fmt: skip
+        np.testing.assert_array_equal(fast.left_data, slow.left_data)
+        np.testing.assert_array_equal(np.isnan(fast.lat), np.isnan(slow.lat))
+        np.testing.assert_allclose(fast.lat, slow.lat, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(fast.lon, slow.lon, rtol=0, atol=1e-12)
+        reached = np.isfinite(fast.lat).sum(axis=1)
+        # some leave the data (region, top or span), some rise above 25 km, some stop at 15 km
+        assert 0 < fast.left_data.sum() < n and reached.max() > 100
+        assert (reached[:50] <= 60).all() and (reached[:50] == 60).any()
 
 
 def test_decision_rows_say_why_when_and_whether_usable(world_files, tmp_path):

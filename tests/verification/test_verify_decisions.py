@@ -30,7 +30,7 @@ from pipeline.verification.cross_validation import (
     season_start_month,
     winter_of,
 )
-from pipeline.verification.ellipses import coverage_by_band, energy_scores
+from pipeline.verification.ellipses import coverage_by_band, energy_scores, fair_energy_score
 from pipeline.verification.intervals import bootstrap_i1, clopper_pearson, hoeffding_interval
 
 scores_probability = pytest.importorskip("scores.probability")
@@ -66,14 +66,19 @@ def test_corp_pools_ties_and_a_calibrated_step_has_no_miscalibration():
     assert exact.mcb == pytest.approx(0.0, abs=1e-15)
 
 
-def test_corp_recalibration_equals_scores_isotonic_fit():
-    pytest.importorskip("sklearn", reason="scores.isotonic_fit needs scikit-learn")
+def test_corp_recalibration_equals_scipys_isotonic_regression():
+    """The CORP curve is the isotonic (pool-adjacent-violators) regression of the outcomes
+    on the sorted probabilities: scipy.optimize.isotonic_regression gives the same values."""
+    from scipy.optimize import isotonic_regression
+
     rng = np.random.default_rng(3)
     p = rng.random(200)  # no ties: both pool the same way
     o = (rng.random(200) < p).astype(float)
-    ref = scores_probability.isotonic_fit(p, o)
+    order = np.argsort(p)
+    ref = isotonic_regression(o[order], increasing=True).x
     x, cep, _ = ds.recalibrate(p, o)
-    assert cep == pytest.approx(np.interp(x, ref["fcst_sorted"], ref["regression_values"]))
+    assert 3 < np.unique(cep).size < 50  # violators were pooled into steps
+    assert cep == pytest.approx(np.interp(x, p[order], ref))
 
 
 def test_auc_by_hand_and_as_scores_has_it():
@@ -210,6 +215,21 @@ def test_energy_score_of_a_point_is_the_distance_and_spread_helps_when_errors_ar
     es_stat, es_raw, _ = energy_scores(e[:, 0], e[:, 1], np.zeros((400, 2)),
                                        np.full((400, 2), 10_000.0))  # fmt: skip
     assert es_stat < es_raw
+
+
+def test_fair_energy_score_is_the_mean_over_ordered_pairs():
+    """mean_m |x_m - y| - sum over the M (M - 1) ordered pairs of |x_m - x_j| / (2 M (M - 1)),
+    written out as double loops, for ensembles shift + spread z of unequal spreads."""
+    rng = np.random.default_rng(4)
+    z = rng.normal(size=(5, 2))
+    shift, obs = rng.normal(size=(3, 2)), rng.normal(size=(3, 2))
+    spread = rng.uniform(0.5, 3.0, (3, 2))
+    ens = shift[:, None] + spread[:, None] * z[None]
+    got = fair_energy_score(obs, ens, spread, z)
+    for n in range(3):
+        to_obs = np.mean([np.linalg.norm(x - obs[n]) for x in ens[n]])
+        pairs = sum(np.linalg.norm(a - b) for a in ens[n] for b in ens[n])
+        assert got[n] == pytest.approx(to_obs - pairs / (2 * 5 * 4), rel=1e-12)
 
 
 # ----------------------------------------------------------------------------- folds
