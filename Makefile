@@ -19,6 +19,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet uv
 	$(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[test]'
+	$(BIN)/python -c "import pipeline.atmosphere.level_kernels"  # numba compiles them once, cached
 	@mkdir -p $(VENV)/home
 	@touch $(STAMP)
 

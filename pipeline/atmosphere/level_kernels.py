@@ -19,10 +19,20 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from numba import types
 
 from pipeline.constants import R_EARTH_M
 
 _RAD = np.pi / 180.0
+
+_F64, _I64 = types.float64[::1], types.int64[::1]
+FIELD = types.Tuple(
+    (types.float64[:, ::1], types.float64[:, ::1], _F64, _I64, _I64, _F64, _F64, types.float64,
+     types.float64, _F64, _F64, _F64, _F64, types.float32[:, ::1], types.float32[:, :, ::1],
+     types.float32[:, ::1], _F64)
+)  # fmt: skip
+"""The numba type of a field's arrays (C-contiguous, writable): the entry points are compiled
+for these types only, when this module is first imported (then loaded from numba's cache)."""
 
 
 @numba.njit(cache=True, nogil=True)
@@ -81,7 +91,12 @@ def _point(f, t_s, z, lat, lon, r, full):
     return u, v, t_k, lnp, inside
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(
+    types.void(FIELD, _F64, _F64, _F64, _F64, _I64, types.boolean, _F64, _F64, _F64, _F64,
+               types.boolean[::1]),
+    cache=True,
+    nogil=True,
+)  # fmt: skip
 def interpolate_points(f, t_s, z, lat, lon, run, full, u, v, temp, ln_p, inside):
     """The field at n points (1-D arrays), written into u, v, temp, ln_p, inside (n,)."""
     for i in range(t_s.size):
@@ -90,7 +105,12 @@ def interpolate_points(f, t_s, z, lat, lon, run, full, u, v, temp, ln_p, inside)
         )
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(
+    types.boolean[::1](FIELD, _F64, _F64, _F64, _I64, _F64, types.float64[:, ::1], types.int64,
+                       types.float64[:, ::1], types.float64[:, ::1]),
+    cache=True,
+    nogil=True,
+)  # fmt: skip
 def midpoint_ascents(f, launch_s, lat0, lon0, run, z_nodes, t_nodes, substeps, out_lat, out_lon):
     """Ascents i = 0..n-1 from (lat0, lon0) at launch_s [s] through run ``run[i]``: t_nodes
     (n, m + 1) [s since launch] at z_nodes (m + 1,) [m] (the launch altitude first);

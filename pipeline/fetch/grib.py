@@ -25,6 +25,10 @@ NETCDF_LOCK = threading.Lock()
 """One netCDF write (or read) at a time: the netCDF/HDF5 library is not thread-safe."""
 GRIB_SHORT_NAMES = ("u", "v", "t", "gh")
 """ecCodes short names of the same (GFS UGRD, VGRD, TMP, HGT; ECMWF u, v, t, gh [gpm])."""
+GRIB2_PARAMETERS = {(0, 2, 2): "u", (0, 2, 3): "v", (0, 0, 0): "t", (0, 3, 5): "gh"}
+"""The same by GRIB2 (discipline, parameterCategory, parameterNumber) (WMO code table 4.2):
+ecCodes looks these up in a few microseconds, where deriving ``shortName`` costs about a
+third of a millisecond, a quarter of the decoding of a message."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -138,7 +142,16 @@ def _field(h, region: Region, where: str):
     if rows.size < 2 or cols.size < 2:
         raise DataError(f"{where}: the grid holds less than 2x2 points of the region {region}")
     rows, cols = rows[np.argsort(lat[rows])], cols[np.argsort(lon[cols])]
-    return get("shortName"), float(get("level")), lat[rows], lon[cols], values[np.ix_(rows, cols)]
+    return _short_name(get), float(get("level")), lat[rows], lon[cols], values[np.ix_(rows, cols)]
+
+
+def _short_name(get) -> str:
+    """The message's ecCodes short name, from its GRIB2 parameter numbers when known."""
+    if get("edition") == 2:
+        key = (get("discipline"), get("parameterCategory"), get("parameterNumber"))
+        if key in GRIB2_PARAMETERS:
+            return GRIB2_PARAMETERS[key]
+    return get("shortName")
 
 
 def fetch_run(

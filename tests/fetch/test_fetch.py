@@ -39,6 +39,13 @@ DAYS = {  # a few of the tiny world's days (2005), shifted by 20 years into the 
     "campaign_start": dt.date(2025, 2, 1),
     "campaign_end": dt.date(2025, 2, 2),
 }
+LEADS_H = [42, 18, 6]
+"""Three of the tiny world's six leads: what fetch checks does not depend on their number,
+and each lead costs a run of GRIB messages to write and decode (about 1 ms each)."""
+THREE_LEADS = {
+    "schedule": {"forecast_leads_h": LEADS_H},
+    "synthetic": {"forecast_error_jet_m_s": [5.1, 3.5, 2.8]},  # configs/tiny.toml's, per lead
+}
 GFS_LEVELS = [p for p in gfs.LEVELS_HPA if p >= 20]
 ERA5_LEVELS = [p for p in era5.LEVELS_HPA if p >= 20]
 
@@ -55,7 +62,8 @@ def fetch_config(folder: Path, url: str, arco: Path | None = None, **sections) -
     } | sections.pop("fetch", {})
     return tiny_config(
         folder / "fetch.toml",
-        schedule=DAYS | sections.pop("schedule", {}),
+        schedule=DAYS | THREE_LEADS["schedule"] | sections.pop("schedule", {}),
+        synthetic=THREE_LEADS["synthetic"] | sections.pop("synthetic", {}),
         data={
             "analysis": str(folder / "data/analysis_*.nc"),
             "forecast": str(folder / "data/forecast_*.nc"),
@@ -173,8 +181,12 @@ def test_fetch_gives_the_tiny_worlds_trajectories(archive, tmp_path, capsys):
 
     rep = Reporter(-1)
     build_db.run(load_config(cfg_path), rep)
-    tiny = tiny_config(
-        tmp_path / "tiny" / "tiny.toml", schedule={k: v.replace(year=2005) for k, v in DAYS.items()}
+    days_2005 = {k: v.replace(year=2005) for k, v in DAYS.items()}
+    tiny = tiny_config(  # the tiny world's own files, as they are (not written again)
+        tmp_path / "tiny" / "tiny.toml",
+        schedule=days_2005 | THREE_LEADS["schedule"],
+        synthetic=THREE_LEADS["synthetic"],
+        data={"synthetic": False},
     )
     build_db.run(load_config(tiny), rep)
     # 16-bit GRIB packing of the winds (about 1e-3 m/s) over a 1.4-h ascent
@@ -217,21 +229,21 @@ def test_killed_fetch_resumes_to_the_same_files(archive, tmp_path):
     """SIGKILL midway leaves no partial file in place; the next run completes it, with the
     values and attributes (but the retrieval time) of an uninterrupted fetch."""
     root, srv, url, arco = archive
-    one_day = ["--what", "forecast", "--day", "2025-01-13"]  # 6 runs, 12 GRIB files
+    one_day = ["--what", "forecast", "--day", "2025-01-13"]  # 3 runs, 6 GRIB files
     with serve(root, delay_s=0.2) as (_slow, slow_url):
         cfg = fetch_config(tmp_path / "killed", slow_url)
         args = ["fetch", "--config", str(cfg), *one_day, "--jobs", "2", "-q"]
         proc = CliProcess(*args, log_dir=tmp_path / "logs")  # a process of its own
         data = tmp_path / "killed" / "data"
         deadline = time.monotonic() + 60
-        while len(list(data.glob("*.nc"))) < 2 and time.monotonic() < deadline:
+        while not list(data.glob("*.nc")) and time.monotonic() < deadline:
             time.sleep(0.05)
         proc.kill()
         proc.wait()
         partial = sorted(data.glob("*.nc"))
         for f in partial:  # every file in place is complete
             xr.open_dataset(f).load().close()
-        assert 0 < len(partial) < 6
+        assert 0 < len(partial) < len(LEADS_H)
         assert main(["fetch", "--config", str(cfg), *one_day, "-q"]) == 0
     assert not list(data.glob(".*.tmp"))
     whole = fetch_config(tmp_path / "whole", url)
@@ -371,12 +383,12 @@ def test_nightly_fetch_then_decisions_for_the_day(archive, tmp_path, capsys):
 
     before = today()
     issued = before[before["decision"] != "no-data"]
-    assert len(issued) >= 4 and set(issued["actual_success"]) == {"pending"}
+    assert set(issued.index) == {"18", "42"} and set(issued["actual_success"]) == {"pending"}
     assert before.loc["6", "decision"] == "no-data"  # its run (00 UTC on D) not yet usable
 
     assert main(["nightly", "--config", str(cfg), "--fetch", "--day", str(day), "-q"]) == 0
     after = today()
-    assert sorted(after.index, key=int) == ["6", "18", "30", "42", "54", "66"]
+    assert sorted(after.index, key=int) == ["6", "18", "42"]
     kept = after.loc[issued.index]
     assert (kept["decision"] == issued["decision"]).all()
     assert (kept["issued_at"] == issued["issued_at"]).all()

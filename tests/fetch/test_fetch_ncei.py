@@ -21,7 +21,7 @@ from pipeline.report import Reporter
 from tests.conftest import assert_same_trajectories, tiny_config
 from tests.fetch.fetch_servers import SHIFT, shared_zarr, tiny_analysis, tiny_forecast
 from tests.fetch.ncss_server import Archive, serve_ncss
-from tests.fetch.test_fetch import DAYS, ERA5_LEVELS, fetch_config
+from tests.fetch.test_fetch import DAYS, ERA5_LEVELS, THREE_LEADS, fetch_config
 from tests.paused_cli import CliProcess
 
 pytestmark = pytest.mark.usefixtures("quick_backoff")
@@ -84,9 +84,9 @@ def test_urls_follow_the_archives_layout(tmp_path):
     )
     (run, *_) = session.plan_all(rda_cfg, needs_of(rda_cfg), ("forecast",))["rda"]
     assert run.urls[0].startswith(
-        "https://y/thredds/ncss/grid/files/g/d084001/2025/20250107/gfs.0p25.2025010712.f066.grib2?"
+        "https://y/thredds/ncss/grid/files/g/d084001/2025/20250108/gfs.0p25.2025010812.f042.grib2?"
     )
-    assert run.dest.name == "forecast_rda_gfs0p25_2025010712.nc"
+    assert run.dest.name == "forecast_rda_gfs0p25_2025010812.nc"
     # 32 x 32 points at 0.25 deg (36..43.75 N, 5.75..13.5 E)
     assert run.estimated_bytes == len(run.steps_s) * (12_000 + 4 * 41 * 32 * 32 * 4)
 
@@ -109,9 +109,9 @@ def test_fetched_forecasts_give_the_tiny_worlds_trajectories(thredds, tmp_path, 
     srv.log.clear()
     srv.faults.update(
         {
-            "-old/202501/20250110/gfs_4_20250110_1200_066.grb2": ["503"],
-            "-old/202501/20250111/gfs_4_20250111_0000_054.grb2": ["html", "cut"],
-            "files/202501/20250130/gfs_4_20250130_0000_054.grb2": ["short"],
+            "-old/202501/20250108/gfs_4_20250108_1200_042.grb2": ["503"],
+            "-old/202501/20250111/gfs_4_20250111_1200_018.grb2": ["html", "cut"],
+            "files/202501/20250130/gfs_4_20250130_1200_042.grb2": ["short"],
         }
     )
     t0 = time.monotonic()
@@ -147,7 +147,7 @@ def test_fetched_forecasts_give_the_tiny_worlds_trajectories(thredds, tmp_path, 
         "files": 0,
         "files_planned": len(plan),
         "estimated_bytes": 0,
-        "first_day": "2025-01-07",
+        "first_day": "2025-01-08",
         "last_day": "2025-02-02",
         "needs_key": False,
     }
@@ -157,8 +157,11 @@ def test_fetched_forecasts_give_the_tiny_worlds_trajectories(thredds, tmp_path, 
 
     rep = Reporter(-1)
     build_db.run(cfg, rep)
-    tiny = tiny_config(
-        tmp_path / "tiny" / "tiny.toml", schedule={k: v.replace(year=2005) for k, v in DAYS.items()}
+    tiny = tiny_config(  # the tiny world's own files, as they are (not written again)
+        tmp_path / "tiny" / "tiny.toml",
+        schedule={k: v.replace(year=2005) for k, v in DAYS.items()} | THREE_LEADS["schedule"],
+        synthetic=THREE_LEADS["synthetic"],
+        data={"synthetic": False},
     )
     build_db.run(load_config(tiny), rep)
     # float32 answers: about 1e-6 deg
@@ -237,14 +240,14 @@ def test_more_need_fetches_only_what_is_missing(thredds, tmp_path):
 @THREDDS
 def test_a_run_the_archive_lacks_is_a_listed_gap(thredds, tmp_path, capsys):
     """The tiny world's last run is 2025-02-05 00 UTC: of the day after, the runs fc-06 and
-    fc-18 are gaps, listed; the others are written."""
+    fc-18 are gaps, listed; the other (fc-42) is written."""
     archive, srv, url, arco = thredds
     cfg = ncei_config(tmp_path, url, arco)
     args = ["fetch", "--config", str(cfg), "--what", "forecast", "--day", "2025-02-06"]
     assert main(args) == 0
     err = capsys.readouterr().err
     assert "fetch: 2 files not in the archive" in err and "gfs_4_20250206_0000_006.grb2" in err
-    assert len(list((tmp_path / "data").glob("*.nc"))) == 4
+    assert len(list((tmp_path / "data").glob("*.nc"))) == 1
     manifest = json.loads((tmp_path / "out" / "manifest.json").read_text())["stages"]["fetch"]
     assert [Path(p).name for p in manifest["sources"]["ncei"]["not_in_archive"]] == [
         "forecast_ncei_gfs4_2025020512.nc",
