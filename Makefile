@@ -14,12 +14,16 @@ RERUN_ENV := HOME=$(CURDIR)/.venv/home
 help: ## list the targets
 	@awk 'BEGIN {FS = ":.*## "} /^[a-zA-Z_-]+:.*## / {printf "  make %-10s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
 
-# uv resolves and installs the wheels in parallel: about 13 s from nothing, pip about 55 s.
+# uv resolves and installs the wheels in parallel (pip took 55 s). Bytecode is compiled at
+# install, and the package's own once: where PYTHONDONTWRITEBYTECODE is set (this machine),
+# a process would otherwise compile numba, xarray, pandas... from source at every import
+# (numba alone 2 s). numba then compiles the wind-field kernels once, into its cache.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet uv
-	$(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[test]'
-	$(BIN)/python -c "import pipeline.atmosphere.level_kernels"  # numba compiles them once, cached
+	$(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -e '.[test]'
+	$(BIN)/python -m compileall -q pipeline benchmarks
+	$(BIN)/python -c "import pipeline.atmosphere.level_kernels"
 	@mkdir -p $(VENV)/home
 	@touch $(STAMP)
 
