@@ -7,6 +7,10 @@ CONFIG ?= configs/default.toml
 OUT    ?= out
 # The rerun CLI writes analytics settings under $HOME: keep them inside the project, off.
 RERUN_ENV := HOME=$(CURDIR)/.venv/home
+# Python keeps the bytecode of what it imports (uv installs none): where the environment
+# sets PYTHONDONTWRITEBYTECODE, every process would compile numba, xarray, pandas and the
+# package from source at each import (numba alone 2 s, the wind-field kernels 4.6 s).
+unexport PYTHONDONTWRITEBYTECODE
 
 .DEFAULT_GOAL := help
 .PHONY: help setup run test lint bench view view-web nightly clean
@@ -14,15 +18,12 @@ RERUN_ENV := HOME=$(CURDIR)/.venv/home
 help: ## list the targets
 	@awk 'BEGIN {FS = ":.*## "} /^[a-zA-Z_-]+:.*## / {printf "  make %-10s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
 
-# uv resolves and installs the wheels in parallel (pip took 55 s). Bytecode is compiled at
-# install, and the package's own once: where PYTHONDONTWRITEBYTECODE is set (this machine),
-# a process would otherwise compile numba, xarray, pandas... from source at every import
-# (numba alone 2 s). numba then compiles the wind-field kernels once, into its cache.
+# uv resolves and installs the wheels in parallel (pip took 55 s), then numba compiles the
+# wind-field kernels once, into its cache beside the module.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet uv
-	$(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -e '.[test]'
-	$(BIN)/python -m compileall -q pipeline benchmarks
+	$(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[test]'
 	$(BIN)/python -c "import pipeline.atmosphere.level_kernels"
 	@mkdir -p $(VENV)/home
 	@touch $(STAMP)
