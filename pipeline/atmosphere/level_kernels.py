@@ -3,8 +3,9 @@
 :func:`interpolate_points` is the field's interpolation (wind_field's module docstring: linear
 in geometric altitude per column, bilinear in lat/lon, linear in time) point by point, and
 :func:`midpoint_ascents` flies ascents through it with the explicit midpoint rule of
-:mod:`pipeline.trajectory`, one trajectory at a time: no (n,)-arrays per step, so the cost is
-the arithmetic (about 0.1 us per ascent step) whatever the number of ascents.
+:mod:`pipeline.trajectory`, one trajectory at a time: no (n,)-arrays per step, so a step
+costs the same (0.25-0.28 us here, the eight columns' memory reads) for 500 ascents as for
+40 000, where the numpy loop cost 0.36-0.9 us.
 
 A field is passed as the tuple :class:`pipeline.atmosphere.wind_field._PressureLevelField`
 builds (``kernel_arrays``): times_s (run, time), span_s (run, 2), keys (run*time,), s_max and
