@@ -37,7 +37,8 @@ class BlockResult:
     """{launch datetime: reason} (named by :func:`pipeline.timeaxis.launch_label`)"""
     cross_validated: dict[str, np.ndarray] | None = None
     """The same days optimised with each day's own statistics (``day_stats`` of
-    :func:`optimize_block`), on the same flights of the grid; None without them."""
+    :func:`optimize_block`), on the same flights of the grid: its (d, L) arrays (what the
+    decisions read); None without them."""
 
     def subset(self, keep: np.ndarray) -> BlockResult:
         """The days where ``keep`` (d,) is True, their arrays (both sets) and no skips."""
@@ -132,7 +133,10 @@ def optimize_block(
         arrays.update(explanations(plan, gaussians, arrays, fc_reason, an_reason, beyond, inits_s))
         arrays["run_init_s"] = inits_s
         results.append(arrays)
-    return BlockResult(days, results[0], skipped, results[1] if cross else None)
+    cv = None
+    if cross:  # decided per (day, lead) only: the per-altitude arrays are not kept
+        cv = {k: a for k, a in results[1].items() if a.ndim == 2}
+    return BlockResult(days, results[0], skipped, cv)
 
 
 def explanations(plan: DayPlan, gaussians, arrays, fc_reason, an_reason, beyond, inits_s) -> dict:
