@@ -160,8 +160,8 @@ class _PressureLevelField:
                 np.nanmin(finite_h, axis=0).astype(np.float64),
                 np.nanmax(finite_h, axis=0).astype(np.float64),
                 h_col,
-                np.stack([h_col, columns(u), columns(v)], axis=-1).astype(np.float32),
-                columns(temp).astype(np.float32),
+                np.stack([h_col, columns(u), columns(v)], axis=-1).astype(np.float32, copy=False),
+                columns(temp).astype(np.float32, copy=False),
                 np.log(self.level_pa),
             )
         )
