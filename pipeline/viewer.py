@@ -18,6 +18,7 @@ import errno
 import importlib.util
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -166,6 +167,10 @@ def run(
         raise InputError(f"view: --port and --grpc-port must differ (both {port})")
     _check_free(host, port, "--port")
     _check_free(host, grpc_port, "--grpc-port")
+    # Ctrl-C stops the server even when this process started with SIGINT ignored (a
+    # background job of a non-interactive shell, a parent that ignores it): an ignored
+    # signal would be inherited by the rerun server too, and neither would stop.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     proc = subprocess.Popen(serve_command(paths, host, port, grpc_port), env=env)
     try:
         deadline = time.monotonic() + STARTUP_TIMEOUT_S

@@ -70,7 +70,9 @@ def recording(tmp_path_factory) -> Path:
 
 @pytest.fixture
 def served(recording):
-    """`balloon-pipeline view --web` on free ports: (process, url, web port, gRPC port)."""
+    """`balloon-pipeline view --web` on free ports: (process, url, web port, gRPC port).
+    Started with SIGINT ignored, as a background job of a non-interactive shell is (and as
+    a test process may be): Ctrl-C must stop it all the same."""
     port, grpc_port = _free_ports(2)
     cmd = [sys.executable, "-m", "pipeline", "view", "--web", "--port", str(port)]
     proc = subprocess.Popen(
@@ -79,6 +81,7 @@ def served(recording):
         stdout=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
     )
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout], daemon=True).start()
