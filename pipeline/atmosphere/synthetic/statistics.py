@@ -79,7 +79,9 @@ def world_statistics(
         x = at[name].values
         x = x - x.mean(axis=0)
         x0, x1 = x[:-1][consecutive], x[1:][consecutive]
-        r.append(float(np.sum(x0 * x1) / np.sqrt(np.sum(x0 * x0) * np.sum(x1 * x1))))
+        scale = float(np.sqrt(np.sum(x0 * x0) * np.sum(x1 * x1)))
+        # NaN without two consecutive days (or without variance): undefined, not 0/0
+        r.append(float(np.sum(x0 * x1)) / scale if scale > 0 else float("nan"))
     out["lag1_day_autocorrelation"] = float(np.mean(r))
     return out
 
