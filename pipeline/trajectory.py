@@ -99,14 +99,14 @@ def integrate_ascents(
         raise ValueError("altitude_m must be strictly ascending")
     run = None if run is None else np.broadcast_to(np.asarray(run, dtype=np.int64), (n,))
     z_nodes = np.concatenate([[float(launch_altitude_m)], altitude_m])
+    t_nodes = np.concatenate([np.zeros((n, 1)), t_h], axis=1)  # (n, m + 1)
     ascents = getattr(field, "ascents", None)
     if ascents is not None:  # the compiled scheme of a pressure-level field
-        t_nodes = np.concatenate([np.zeros((n, 1)), t_h], axis=1)
         return Trajectories(*ascents(launch_s, lat, lon, run, z_nodes, t_nodes, substeps))
 
     wind = _wind_function(field)
     # (m + 1, n) and (m, n): one contiguous row per altitude node (transposed at the end)
-    t_nodes = np.ascontiguousarray(np.concatenate([np.zeros((n, 1)), t_h], axis=1).T)
+    t_nodes = np.ascontiguousarray(t_nodes.T)
     out_lat = np.full((m, n), np.nan)
     out_lon = np.full((m, n), np.nan)
     alive = np.ones(n, dtype=bool)

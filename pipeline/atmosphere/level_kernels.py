@@ -8,7 +8,7 @@ costs the same (0.25-0.28 us here, the eight columns' memory reads) for 500 asce
 40 000, where the numpy loop cost 0.36-0.9 us.
 
 A field is passed as the tuple :class:`pipeline.atmosphere.wind_field._PressureLevelField`
-builds (``kernel_arrays``): times_s (run, time), span_s (run, 2), keys (run*time,), s_max and
+builds (``_kernel_arrays``): times_s (run, time), span_s (run, 2), keys (run*time,), s_max and
 has_next (run,), t_first and t_last (run,), t0 and t_off, lat (ny,), lon (nx,), h_min and h_max
 (level,), height (column, level) float32, huv (column, level, 3) float32 (height, u, v), temp
 (column, level) float32 and ln_p (level,); a column is (run, time, lat, lon) flattened.

@@ -247,18 +247,18 @@ def optimize_day_sets(cfg, rep, jobs: list[DaySets]) -> list[list[BlockResult]]:
     same stored chunks, decoded once (:mod:`pipeline.atmosphere.snapshots`)."""
     analysis_paths, forecast_paths = input_paths(cfg)
     blocks = [[split_blocks(days) for days in job.sets] for job in jobs]
-    items: list[tuple[int, np.ndarray]] = []
+    order = sorted(  # set, then block, then job
+        (s, k, j)
+        for j, per_set in enumerate(blocks)
+        for s, b in enumerate(per_set)
+        for k in range(len(b))
+    )
     where: dict[tuple[int, int], list[int]] = {}
-    for s in range(max((len(job.sets) for job in jobs), default=0)):
-        depth = max((len(b[s]) for b in blocks if s < len(b)), default=0)
-        for k in range(depth):
-            for j, b in enumerate(blocks):
-                if s < len(b) and k < len(b[s]):
-                    where.setdefault((j, s), []).append(len(items))
-                    items.append((j, b[s][k]))
+    for i, (s, _, j) in enumerate(order):
+        where.setdefault((j, s), []).append(i)
     results = map_blocks(
         _day_sets_block,
-        items,
+        [(j, blocks[j][s][k]) for s, k, j in order],
         cfg,
         rep,
         label="optimize",

@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -189,6 +190,29 @@ def leave_one_winter_out(cfg, plan, days: np.ndarray, hour: int | None) -> Folds
     return Folds(day_stats, thresholds, one)
 
 
+class _HourJob(NamedTuple):
+    """One launch hour of the window (None: the one-hour schedule) and what it is optimised
+    and decided with."""
+
+    hour: int | None
+    stats: VelocityErrorStats
+    thresholds: np.ndarray
+    folds: Folds | None
+    sets: DaySets
+    """Its campaign and history days, with its plan."""
+
+
+class _HourResult(NamedTuple):
+    """What optimize made of one launch hour: the optimised days and its rows of
+    decisions.csv, optimize_history.csv and decisions_cv.csv (None: no history)."""
+
+    campaign: BlockResult
+    history: BlockResult
+    rows: pd.DataFrame
+    h_rows: pd.DataFrame | None
+    cv_rows: pd.DataFrame | None
+
+
 def cross_validated_rows(cfg, history: BlockResult, folds: Folds, hour: int | None):
     """decisions_cv.csv rows (DESIGN 4.7): each winter's days, optimised with the other
     winters' statistics (``history.cross_validated``), decided with their thresholds;
@@ -221,49 +245,39 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
     out = cfg.out_dir
     old = products.read_decisions_record(out / DECISIONS_NAME) if day is not None else None
     hours = cfg.schedule.window_hours if cfg.schedule.windowed else (None,)
-    hour_jobs = []
+    jobs = []
     for hour in hours:
         stats = lead_stats(cfg, leads, alt, launch_hour=hour)
         thresholds = products.read_thresholds(out / THRESHOLDS_NAME, leads, launch_hour=hour)
         plan = make_plan(cfg, alt, leads, stats)
         camp, hist = hour_days(camp_all, hour), hour_days(hist_all, hour)
         folds = leave_one_winter_out(cfg, plan, hist, hour) if hist.size else None
-        hour_jobs.append((hour, stats, thresholds, plan, folds, camp, hist))
-    optimised = optimize_day_sets(
-        cfg,
-        rep,
-        [
-            DaySets(
-                plan,
-                [camp, hist],
-                issued_f_opt(old, camp, leads),
-                folds.day_stats if folds else None,
-            )
-            for _, _, _, plan, folds, camp, hist in hour_jobs
-        ],
-    )
+        sets = DaySets(
+            plan, [camp, hist], issued_f_opt(old, camp, leads), folds.day_stats if folds else None
+        )
+        jobs.append(_HourJob(hour, stats, thresholds, folds, sets))
     parts = []
-    for (hour, stats, thresholds, plan, folds, _, _), (campaign, history) in zip(
-        hour_jobs, optimised, strict=True
+    for job, (campaign, history) in zip(
+        jobs, optimize_day_sets(cfg, rep, [j.sets for j in jobs]), strict=True
     ):
-        rows = decision_rows(cfg, campaign, thresholds, leads)
-        rows = with_launch_hour(rows, campaign, hour, leads.size)
+        rows = decision_rows(cfg, campaign, job.thresholds, leads)
+        rows = with_launch_hour(rows, campaign, job.hour, leads.size)
         h_rows = cv_rows = None
-        if folds and history.days.size:
-            cv_rows = cross_validated_rows(cfg, history, folds, hour)
-            h_rows = decision_rows(cfg, history, thresholds, leads).merge(
+        if job.folds and history.days.size:
+            cv_rows = cross_validated_rows(cfg, history, job.folds, job.hour)
+            h_rows = decision_rows(cfg, history, job.thresholds, leads).merge(
                 cv_rows[["day", "lead_h", "p_opt"]].rename(columns={"p_opt": "p_opt_cv"}),
                 on=["day", "lead_h"],
                 how="left",
             )[list(HISTORY_COLUMNS)]
-            if hour is not None:
-                h_rows.insert(1, "launch_hour_utc", hour)
-        parts.append((stats, plan, campaign, history, rows, h_rows, cv_rows))
-    stats, plan = parts[0][0], parts[0][1]
+            if job.hour is not None:
+                h_rows.insert(1, "launch_hour_utc", job.hour)
+        parts.append(_HourResult(campaign, history, rows, h_rows, cv_rows))
+    stats, plan = jobs[0].stats, jobs[0].sets.plan
     synthetic = products.is_synthetic(cfg, stats.attrs)
     centre_reason = str(stats.attrs.get("centre_reason", ""))
-    campaign = merge_blocks([p[2] for p in parts])
-    history = merge_blocks([p[3] for p in parts])
+    campaign = merge_blocks([p.campaign for p in parts])
+    history = merge_blocks([p.history for p in parts])
     windowed = cfg.schedule.windowed
     skipped = {
         launch_label(d, windowed): why for d, why in {**campaign.skipped, **history.skipped}.items()
@@ -274,7 +288,7 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
             f"{cfg.resolve(cfg.data.forecast)}: no campaign day could be optimised "
             f"({'; '.join(some[:3])})"
         )
-    rows = pd.concat([p[4] for p in parts], ignore_index=True)
+    rows = pd.concat([p.rows for p in parts], ignore_index=True)
     rows = rows.sort_values(["day", "lead_h"], ascending=[True, False], kind="stable")
     rows = rows.reset_index(drop=True)
     ds = optimize_dataset(cfg, plan, campaign, synthetic).sortby("day")
@@ -287,10 +301,10 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
         write_netcdf_atomic(ds, out / OPTIMIZE_NAME),
     ]
     if history.days.size:
-        h_rows = pd.concat([p[5] for p in parts if p[5] is not None], ignore_index=True)
+        h_rows = pd.concat([p.h_rows for p in parts if p.h_rows is not None], ignore_index=True)
         h_rows = h_rows.sort_values(["day", "lead_h"], ascending=[True, False], kind="stable")
         written.append(write_csv_atomic(h_rows.reset_index(drop=True), out / HISTORY_NAME))
-        cv_rows = pd.concat([p[6] for p in parts if p[6] is not None], ignore_index=True)
+        cv_rows = pd.concat([p.cv_rows for p in parts if p.cv_rows is not None], ignore_index=True)
         cv_rows = cv_rows.sort_values(["day", "lead_h"], ascending=[True, False], kind="stable")
         written.append(write_csv_atomic(cv_rows.reset_index(drop=True), out / DECISIONS_CV_NAME))
     for path in written:

@@ -78,20 +78,19 @@ def energy_scores(error_east_m, error_north_m, shift_m, spread_m) -> tuple[float
     ok &= np.isfinite(spread).all(axis=-1)
     if not ok.any():
         return float("nan"), float("nan"), 0
-    z = standard_ensemble()
-    ens = shift[ok, None, :] + spread[ok, None, :] * z[None]  # (N, M, 2)
-    es_stat = fair_energy_score(obs[ok], ens, spread[ok], z)
+    es_stat = fair_energy_score(obs[ok], shift[ok], spread[ok], standard_ensemble())
     es_raw = np.hypot(obs[ok, 0], obs[ok, 1])
     return float(np.mean(es_stat)), float(np.mean(es_raw)), int(ok.sum())
 
 
-def fair_energy_score(obs, ens, spread, z) -> np.ndarray:
-    """The fair (unbiased) energy score of ensembles ens (N, M, 2) = shift + spread z at obs
-    (N, 2): mean_m |x_m - y| - sum_{m<j} |x_m - x_j| / (M (M - 1)) (Gneiting & Raftery 2007
-    Eq. 22 with E|X - X'| estimated over the M (M - 1) ordered pairs). The pair distances
-    are those of the standard ensemble z (M, 2) scaled per axis by spread (N, 2): no
-    (N, M, M) array."""
+def fair_energy_score(obs, shift, spread, z) -> np.ndarray:
+    """The fair (unbiased) energy score at obs (N, 2) of the ensembles x = shift + spread z
+    (shift, spread (N, 2), the standard ensemble z (M, 2)): mean_m |x_m - y| -
+    sum_{m<j} |x_m - x_j| / (M (M - 1)) (Gneiting & Raftery 2007 Eq. 22 with E|X - X'|
+    estimated over the M (M - 1) ordered pairs). The pair distances are those of z scaled
+    per axis by spread: no (N, M, M) array."""
     m = z.shape[0]
+    ens = shift[:, None, :] + spread[:, None, :] * z[None]  # (N, M, 2)
     to_obs = np.hypot(*np.moveaxis(ens - obs[:, None, :], -1, 0)).mean(axis=1)
     i, j = np.triu_indices(m, 1)
     dz = z[i] - z[j]  # (P, 2)

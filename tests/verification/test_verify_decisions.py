@@ -225,7 +225,7 @@ def test_fair_energy_score_is_the_mean_over_ordered_pairs():
     shift, obs = rng.normal(size=(3, 2)), rng.normal(size=(3, 2))
     spread = rng.uniform(0.5, 3.0, (3, 2))
     ens = shift[:, None] + spread[:, None] * z[None]
-    got = fair_energy_score(obs, ens, spread, z)
+    got = fair_energy_score(obs, shift, spread, z)
     for n in range(3):
         to_obs = np.mean([np.linalg.norm(x - obs[n]) for x in ens[n]])
         pairs = sum(np.linalg.norm(a - b) for a in ens[n] for b in ens[n])
