@@ -9,9 +9,10 @@ costs the same (0.25-0.28 us here, the eight columns' memory reads) for 500 asce
 
 A field is passed as the tuple :class:`pipeline.atmosphere.wind_field._PressureLevelField`
 builds (``_kernel_arrays``): times_s (run, time), span_s (run, 2), keys (run*time,), s_max and
-has_next (run,), t_first and t_last (run,), t0 and t_off, lat (ny,), lon (nx,), h_min and h_max
+has_next (run,), t_first and t_last (run,), t0 and t_off, snapshot (run, time) (the stored
+snapshot of each of a run's times: runs share snapshots), lat (ny,), lon (nx,), h_min and h_max
 (level,), height (column, level) float32, huv (column, level, 3) float32 (height, u, v), temp
-(column, level) float32 and ln_p (level,); a column is (run, time, lat, lon) flattened.
+(column, level) float32 and ln_p (level,); a column is (snapshot, lat, lon) flattened.
 The arithmetic is numpy's on the same dtypes (float32 differences of the stored values,
 float64 weights), in a fixed order.
 """
@@ -29,7 +30,8 @@ _RAD = np.pi / 180.0
 _F64, _I64 = types.float64[::1], types.int64[::1]
 FIELD = types.Tuple(
     (types.float64[:, ::1], types.float64[:, ::1], _F64, _I64, _I64, _F64, _F64, types.float64,
-     types.float64, _F64, _F64, _F64, _F64, types.float32[:, ::1], types.float32[:, :, ::1],
+     types.float64, types.int64[:, ::1], _F64, _F64, _F64, _F64, types.float32[:, ::1],
+     types.float32[:, :, ::1],
      types.float32[:, ::1], _F64)
 )  # fmt: skip
 """The numba type of a field's arrays (C-contiguous, writable): the entry points are compiled
@@ -49,8 +51,8 @@ def _axis(coord, q):
 def _point(f, t_s, z, lat, lon, r, full):
     """u, v [m s-1], T [K], ln p [ln Pa] and inside at one point of run ``r`` (T and ln p
     only when ``full``)."""
-    times, span, keys, s_max, has_next, t_first, t_last, t0, t_off = f[:9]
-    lat_ax, lon_ax, h_min, h_max, height, huv, temp, ln_p = f[9:]
+    times, span, keys, s_max, has_next, t_first, t_last, t0, t_off, snapshot = f[:10]
+    lat_ax, lon_ax, h_min, h_max, height, huv, temp, ln_p = f[10:]
     nt = times.shape[1]
     ny, nx, nlev = lat_ax.size, lon_ax.size, h_max.size
     inside = span[r, 0] <= t_s <= span[r, 1]
@@ -65,8 +67,8 @@ def _point(f, t_s, z, lat, lon, r, full):
     inside = inside and in_y and in_x
     k_sure = np.searchsorted(h_max, z, side="right")
     k_some = np.searchsorted(h_min, z, side="right")
-    base = ((r * nt + s0) * ny + yi) * nx + xi
-    step = (s1 - s0) * (ny * nx)
+    base = (snapshot[r, s0] * ny + yi) * nx + xi
+    step = (snapshot[r, s1] - snapshot[r, s0]) * (ny * nx)
     u = v = t_k = lnp = 0.0
     for c in range(8):
         col = base + (c & 3) // 2 * nx + (c & 1) + (c // 4) * step

@@ -25,8 +25,10 @@ Interpolation, per run:
   run (the "sounding" source) is constant in time over its declared span.
 
 Outside points get ``inside=False`` and NaN values: nothing is extrapolated silently.
-The hot arrays are float32, C-contiguous, laid out (run, time, lat, lon, level) so that a
-column is contiguous; sampling and ascents run compiled, point by point
+Each snapshot is stored once, whatever the number of runs that share it (the forecast
+runs of one init, the windows of a launch window's hours); a run is a list of snapshots. The
+hot arrays are float32, C-contiguous, laid out (snapshot, lat, lon, level) so that a column
+is contiguous; sampling and ascents run compiled, point by point
 (:mod:`pipeline.atmosphere.level_kernels`), and touch no xarray object.
 """
 
@@ -105,10 +107,13 @@ class _PressureLevelField:
         lat_deg: np.ndarray,
         lon_deg: np.ndarray,
         arrays: dict[str, np.ndarray],
+        snapshot: np.ndarray,
     ):
-        """Arrays (run, time, level, lat, lon); times_s (run, time) with the last snapshot
-        repeated past ``counts``; span_s (run, 2) the time span where the run is defined."""
-        nrun, nt = times_s.shape
+        """Arrays (snapshot, level, lat, lon), each snapshot stored once; ``snapshot`` and
+        times_s (run, time): a run's snapshots and their times, the last repeated past
+        ``counts``; span_s (run, 2) the time span where the run is defined."""
+        nrun = times_s.shape[0]
+        snapshot = _kernel_array(snapshot, np.int64)
         self.times_s = np.ascontiguousarray(times_s, dtype=np.float64)
         self.counts = np.asarray(counts, dtype=np.int64)
         self.span_s = np.ascontiguousarray(span_s, dtype=np.float64)
@@ -117,10 +122,11 @@ class _PressureLevelField:
         lon = np.ascontiguousarray(lon_deg, dtype=np.float64)
         height = geometric_altitude_m(arrays["zg"]).astype(np.float32)
         u, v, temp = arrays["u"], arrays["v"], arrays["t"]
-        self.finite_run = np.all(
+        finite = np.all(
             np.isfinite(height) & np.isfinite(u) & np.isfinite(v) & np.isfinite(temp),
-            axis=(1, 2, 3, 4),
-        )
+            axis=(1, 2, 3),
+        )  # (snapshot,)
+        self.finite_run = finite[snapshot].all(axis=1)
         """(run,) True where every value of the run is finite (NaN holes: skip that run)."""
         dlon = np.diff(lon)
         if lon.size > 2 and np.allclose(dlon, dlon[0]) and abs(lon.size * dlon[0] - 360) < 1e-6:
@@ -129,14 +135,14 @@ class _PressureLevelField:
                 np.concatenate([a, a[..., :1]], axis=-1) for a in (height, u, v, temp)
             )
         self.lat_deg, self.lon_deg = lat, lon
-        if not np.all(np.diff(height[self.finite_run], axis=2) > 0):
+        if not np.all(np.diff(height[np.unique(snapshot[self.finite_run])], axis=1) > 0):
             raise DataError(
                 "geopotential height does not increase with level in every column "
                 "(levels must be ordered by pressure)"
             )
 
-        def columns(a):  # (run, time, level, lat, lon) -> (run*time*lat*lon, level)
-            return np.ascontiguousarray(np.moveaxis(a, 2, -1).reshape(-1, a.shape[2]))
+        def columns(a):  # (snapshot, level, lat, lon) -> (snapshot*lat*lon, level)
+            return np.ascontiguousarray(np.moveaxis(a, 1, -1).reshape(-1, a.shape[1]))
 
         h_col = columns(height)
         finite_h = np.where(np.isfinite(h_col), h_col, np.nan)
@@ -155,6 +161,7 @@ class _PressureLevelField:
                 self.times_s[np.arange(nrun), self.counts - 1],
                 t0,
                 t_off,
+                snapshot,
                 lat,
                 lon,
                 np.nanmin(finite_h, axis=0).astype(np.float64),
@@ -261,12 +268,11 @@ _ANALYSIS_DIMS = ("time", "level", "lat", "lon")
 _FORECAST_DIMS = ("init", "step", "level", "lat", "lon")
 
 
-def _gather_runs(ds, dims: tuple[str, ...], index: np.ndarray) -> dict[str, np.ndarray]:
-    """Load the snapshots ``index`` (run, S) along ``dims[0]``: arrays (run, S, *dims[1:])."""
+def _gather_runs(ds, dims: tuple[str, ...], index: np.ndarray):
+    """Load the snapshots ``index`` (run, S) along ``dims[0]``, each once: arrays
+    (snapshot, *dims[1:]) and the (run, S) snapshot of each entry."""
     uniq, inverse = np.unique(index, return_inverse=True)
-    data = load_snapshots(ds, dims[1:], **{dims[0]: uniq})
-    inverse = inverse.reshape(index.shape)
-    return {k: a[inverse] for k, a in data.items()}
+    return load_snapshots(ds, dims[1:], **{dims[0]: uniq}), inverse.reshape(index.shape)
 
 
 def _as_runs(*values):
@@ -297,17 +303,18 @@ class AnalysisField(_PressureLevelField):
             start, end = _as_runs(t_start, t_end)
             i0, i1 = _bracket(times, start, end, "analysis")
             index, counts = _window_indices(i0, i1)
-            arrays = _gather_runs(ds, _ANALYSIS_DIMS, index)
+            arrays, snapshot = _gather_runs(ds, _ANALYSIS_DIMS, index)
             times_s = times[index]
             span = np.stack([times_s[:, 0], times_s[np.arange(counts.size), counts - 1]], -1)
         else:
             start, end, frozen = _as_runs(t_start, t_end, frozen_at)
             i0, i1 = _bracket(times, frozen, frozen, "analysis (frozen)")
-            pair = _gather_runs(ds, _ANALYSIS_DIMS, np.stack([i0, i1], axis=-1))
+            pair, which = _gather_runs(ds, _ANALYSIS_DIMS, np.stack([i0, i1], axis=-1))
             dt = times[i1] - times[i0]
             w = np.where(dt > 0, (frozen - times[i0]) / np.where(dt > 0, dt, 1.0), 0.0)
-            w = w.astype(np.float32)[:, None, None, None, None]
-            arrays = {k: (1 - w) * a[:, :1] + w * a[:, 1:] for k, a in pair.items()}
+            w = w.astype(np.float32)[:, None, None, None]
+            arrays = {k: (1 - w) * a[which[:, 0]] + w * a[which[:, 1]] for k, a in pair.items()}
+            snapshot = np.arange(frozen.size)[:, None]  # one blended snapshot per run
             times_s = frozen[:, None]
             counts = np.ones(frozen.size, dtype=np.int64)
             span = np.stack([start, end], axis=-1)
@@ -319,6 +326,7 @@ class AnalysisField(_PressureLevelField):
             lat_deg=ds["lat"].values,
             lon_deg=ds["lon"].values,
             arrays=arrays,
+            snapshot=snapshot,
         )
 
 
@@ -356,12 +364,10 @@ class ForecastField(_PressureLevelField):
             )
             i0, i1 = _bracket(step_all, vs - init_s, ve - init_s, "forecast steps")
         index, counts = _window_indices(i0, i1)
-        # Each (init, step) snapshot a run needs, loaded once, then numpy indexing.
-        snapshot = pos[:, None] * step_all.size + index
-        uniq, inverse = np.unique(snapshot, return_inverse=True)
+        # Each (init, step) snapshot the runs need, loaded and stored once.
+        uniq, inverse = np.unique(pos[:, None] * step_all.size + index, return_inverse=True)
         init_i, step_i = np.divmod(uniq, step_all.size)
-        data = load_snapshots(ds, _FORECAST_DIMS[2:], init=init_i, step=step_i)
-        arrays = {k: a[inverse.reshape(index.shape)] for k, a in data.items()}
+        arrays = load_snapshots(ds, _FORECAST_DIMS[2:], init=init_i, step=step_i)
         times_s = init_s[:, None] + step_all[index]
         span = np.stack([times_s[:, 0], times_s[np.arange(counts.size), counts - 1]], -1)
         return cls(
@@ -372,4 +378,5 @@ class ForecastField(_PressureLevelField):
             lat_deg=ds["lat"].values,
             lon_deg=ds["lon"].values,
             arrays=arrays,
+            snapshot=inverse.reshape(index.shape),
         )
