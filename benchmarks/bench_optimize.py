@@ -17,7 +17,7 @@ import numpy as np
 from pipeline.config import load_config
 from pipeline.days import altitude_grid, history_days
 from pipeline.io.inputs import input_paths
-from pipeline.optimization.blocks import BLOCK_DAYS, optimize_block
+from pipeline.optimization.blocks import BLOCK_DAYS, BlockJob, optimize_block
 from pipeline.optimization.plan import make_plan
 from pipeline.outputs import lead_source
 from pipeline.report import Reporter
@@ -67,13 +67,13 @@ def _per_day_in_blocks() -> None:
         "forecast_paths": input_paths(cfg)[1],
     }
     days = history_days(cfg)[:BLOCK_DAYS]
-    optimize_block(days[:1], plan=plan, **paths)  # warm-up: open the files
+    optimize_block([BlockJob(days[:1], plan)], **paths)  # warm-up: open the files
     t0 = time.perf_counter()
-    block = optimize_block(days, plan=plan, **paths)
+    (block,) = optimize_block([BlockJob(days, plan)], **paths)
     t_block = (time.perf_counter() - t0) / days.size
     t0 = time.perf_counter()
     for i in range(SINGLE_DAYS):
-        optimize_block(days[i : i + 1], plan=plan, **paths)
+        optimize_block([BlockJob(days[i : i + 1], plan)], **paths)
     t_single = (time.perf_counter() - t0) / SINGLE_DAYS
     assert block.days.size == days.size, block.skipped
     print(

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import os
+import uuid
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -31,7 +32,8 @@ def map_blocks(
         return []
     # kwargs bound once: dask.delayed would walk them (plans, per-day statistics) per task
     call = dask.delayed(functools.partial(func, **kwargs), pure=False)
-    tasks = [call(item) for item in items]
+    keys = _keys(label, len(items))
+    tasks = [call(item, dask_key_name=key) for item, key in zip(items, keys, strict=True)]
     scheduler = cfg.compute.scheduler
     if scheduler == "in-process":
         workers = min(len(items), os.cpu_count() or 1)
@@ -53,3 +55,11 @@ def map_blocks(
     with client:
         rep.detail(f"{label}: {len(items)} on the dask cluster at {scheduler}")
         return list(client.gather(client.compute(tasks)))
+
+
+def _keys(label: str, n: int) -> list[str]:
+    """Task names that make dask start the tasks in item order: it runs independent tasks by
+    their names, last first (random names would run them in random order, and consecutive
+    items share their input chunks: :mod:`pipeline.atmosphere.snapshots`)."""
+    token = uuid.uuid4().hex
+    return [f"{label}-{token}-{n - 1 - i:08d}" for i in range(n)]

@@ -36,7 +36,7 @@ from pipeline.io.recognise import (
 )
 from pipeline.io.soundings.detect import KINDS as SOUNDING_KINDS
 
-CHUNK_BYTES = 8 * 2**20
+CHUNK_BYTES = 2 * 2**20
 """Target size of one dask chunk along the time (init) axis, as stored [bytes]: a few days
 of a month's file, so that the decoded-chunk cache of :mod:`pipeline.atmosphere.snapshots`
 holds what the blocks in flight need (a packed int16 chunk decodes to twice its size)."""

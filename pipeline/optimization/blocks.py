@@ -1,15 +1,17 @@
 """Optimisation of launch days in blocks: inputs opened once per block, the days that
 cannot be flown listed with why, and the per-block work mapped through dask.
 
-A block opens the analysis and forecast files once (:func:`pipeline.io.readers.open_cached`),
-holds every available (day, lead) run in one forecast field and every covered day's window
-in one analysis field (:mod:`pipeline.coverage`), and calls
-:func:`pipeline.optimization.flights.optimize_days` once.
+A block is a run of dates. It opens the analysis and forecast files once
+(:func:`pipeline.io.readers.open_cached`), holds every available (launch, lead) run of every
+launch hour in one forecast field and every covered launch's window in one analysis field
+(:mod:`pipeline.coverage`), so that each snapshot is read and stored once for all the hours
+of a window, and calls :func:`pipeline.optimization.flights.optimize_days` once for them all.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import NamedTuple
 
 import numpy as np
 
@@ -23,6 +25,9 @@ from pipeline.timeaxis import iso, to_datetime64, to_seconds
 
 BLOCK_DAYS = 32
 """Launch days per dask task: their (day, lead, free lift) trajectories fly in one call."""
+BLOCK_LAUNCHES = 192
+"""Launches per dask task in a launch window (8 days of 24 hours): every hour's runs are in
+the task's fields, which grow with the dates of the block."""
 
 
 @dataclasses.dataclass
@@ -51,75 +56,163 @@ class BlockResult:
         )
 
 
-def optimize_block(
-    days, *, plan: DayPlan, analysis_paths, forecast_paths, issued_f_opt=None, day_stats=None
-) -> BlockResult:
-    """:func:`optimize_days` for the launch datetimes ``days`` (one dask task).
+class BlockJob(NamedTuple):
+    """Launches of one block optimised with one plan (one launch hour of a window; the
+    plans of a block's jobs differ in their statistics only):
+    ``issued_f_opt``: {YYYY-MM-DD: f_opt (L,)} of decisions already issued; ``day_stats``:
+    {YYYY-MM-DD: VelocityErrorStats}, see :func:`optimize_block`."""
 
-    One forecast field holds every available (day, lead) run of the block and one analysis
-    field every covered day's window (:mod:`pipeline.coverage`). A (day, lead) whose run is
-    missing, holds NaN, left the data or meets NaN statistics in [h1, h2] gets P_opt NaN and
-    a ``reason``; a day whose analyses do not cover the flight gets the outcome "pending"
-    (the analyses end before it) or "unknown". A day without any forecast run is skipped,
-    with the reason. ``issued_f_opt``: {YYYY-MM-DD: f_opt (L,)} of decisions already issued.
-    ``day_stats``: {YYYY-MM-DD: VelocityErrorStats}: when it holds every day of the block,
-    the days are optimised a second time with these (``cross_validated``), on the grid's
-    flights already flown (the costly part, which does not depend on the statistics).
+    days: np.ndarray
+    plan: DayPlan
+    issued_f_opt: dict | None = None
+    day_stats: dict | None = None
+
+
+class _Coverage(NamedTuple):
+    """What the data hold for the launches of one job: the flyable ones, their reasons and
+    forecast inits, and the others' reasons."""
+
+    days: np.ndarray
+    """Launch datetimes with some forecast run (d,)."""
+    ends: np.ndarray
+    """(d,) the end of each one's slowest flight (datetime64)."""
+    fc_reason: np.ndarray
+    """(d, L) "" or why the run of that lead cannot fly."""
+    inits_s: np.ndarray
+    """(d, L) the init of each lead's run [s]."""
+    an_reason: np.ndarray
+    """(d,) "" or why the analyses do not cover the flight."""
+    skipped: dict
+    """{launch datetime: why} of the launches without any forecast run."""
+
+    def forecast_requests(self) -> tuple[np.ndarray, ...]:
+        """(init, valid start, valid end) of each available (day, lead) run, datetime64."""
+        ok, n_leads = (self.fc_reason == "").ravel(), self.fc_reason.shape[1]
+        return (
+            to_datetime64(self.inits_s.ravel()[ok]),
+            np.repeat(self.days, n_leads)[ok],
+            np.repeat(self.ends, n_leads)[ok],
+        )
+
+
+def _coverage(job: BlockJob, ana, fc) -> _Coverage:
+    days = np.asarray(job.days, dtype="datetime64[ns]")
+    plan = job.plan
+    flight_s = plan.slowest_flight_s()
+    fc_reason, inits = forecast_availability(to_seconds(days), flight_s, fc, plan.leads_h)
+    some = (fc_reason == "").any(axis=1)
+    skipped = {d: fc_reason[i, 0] for i, d in enumerate(days) if not some[i]}
+    days, fc_reason = days[some], fc_reason[some]
+    inits_s = np.stack([inits[lead][some] for lead in plan.leads_h], axis=1)  # (d, L)
+    an_reason = analysis_availability(to_seconds(days), flight_s, ana)
+    ends = days + np.timedelta64(int(flight_s), "s")
+    return _Coverage(days, ends, fc_reason, inits_s, an_reason, skipped)
+
+
+def _joined(parts: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
+    return tuple(np.concatenate(column) for column in zip(*parts, strict=True))
+
+
+def optimize_block(jobs, *, analysis_paths, forecast_paths) -> list[BlockResult]:
+    """:func:`optimize_days` for the launches of each :class:`BlockJob` of ``jobs`` (one dask
+    task: the hours of a launch window over the same dates).
+
+    One forecast field holds every available (launch, lead) run of every job and one analysis
+    field every covered launch's window (:mod:`pipeline.coverage`): the jobs' runs share
+    their snapshots, read and stored once. A (day, lead) whose run is missing, holds NaN,
+    left the data or meets NaN statistics in [h1, h2] gets P_opt NaN and a ``reason``; a day
+    whose analyses do not cover the flight gets the outcome "pending" (the analyses end
+    before it) or "unknown". A day without any forecast run is skipped, with the reason.
+    ``day_stats``: when it holds every day of the job, the days are optimised a second time
+    with these (``cross_validated``), on the grid's flights already flown (the costly part,
+    which does not depend on the statistics).
     """
     from pipeline.atmosphere.wind_field import AnalysisField, ForecastField
 
-    days = np.asarray(days, dtype="datetime64[ns]")
     ana, fc = open_cached("analysis", analysis_paths), open_cached("forecast", forecast_paths)
-    flight_s = plan.slowest_flight_s()
-    launch_s = to_seconds(days)
-    fc_reason, inits = forecast_availability(launch_s, flight_s, fc, plan.leads_h)
-    some = (fc_reason == "").any(axis=1)
-    skipped = {d: fc_reason[i, 0] for i, d in enumerate(days) if not some[i]}
-    days, launch_s, fc_reason = days[some], launch_s[some], fc_reason[some]
-    inits_s = np.stack([inits[lead][some] for lead in plan.leads_h], axis=1)  # (D, L)
-    if days.size == 0:
-        return BlockResult(days, {}, skipped)
-    t_end = days + np.timedelta64(int(flight_s), "s")
-    n_days, n_leads = days.size, plan.leads_h.size
-    fc_ok = (fc_reason == "").ravel()
-    init_ns = to_datetime64(inits_s.ravel()[fc_ok])
-    fc_field = ForecastField.from_dataset(
-        fc, init_ns, np.repeat(days, n_leads)[fc_ok], np.repeat(t_end, n_leads)[fc_ok]
+    covered = [_coverage(job, ana, fc) for job in jobs]
+    fc_requests = [c.forecast_requests() for c in covered]
+    an_requests = [(c.days[c.an_reason == ""], c.ends[c.an_reason == ""]) for c in covered]
+    fc_field = an_field = None
+    if any(r[0].size for r in fc_requests):
+        fc_field = ForecastField.from_dataset(fc, *_joined(fc_requests))
+    if any(r[0].size for r in an_requests):
+        an_field = AnalysisField.from_dataset(ana, *_joined(an_requests))
+    last_analysis_s = float(to_seconds(ana["time"].values).max())
+    merged = _Coverage(
+        *(np.concatenate([getattr(c, k) for c in covered]) for k in _Coverage._fields[:-1]),
+        {d: why for c in covered for d, why in c.skipped.items()},
     )
-    forecast_run = np.full(n_days * n_leads, -1)
+    sizes = np.cumsum([0, *(c.days.size for c in covered)])
+    if merged.days.size == 0:
+        return [BlockResult(c.days, {}, c.skipped) for c in covered]
+    arrays, cv = _optimize_launches(jobs, covered, merged, fc_field, an_field, last_analysis_s)
+    return [
+        BlockResult(
+            c.days,
+            {k: a[lo:hi] for k, a in arrays.items()} if c.days.size else {},
+            c.skipped,
+            None if cv is None or not c.days.size else {k: a[lo:hi] for k, a in cv.items()},
+        )
+        for c, lo, hi in zip(covered, sizes[:-1], sizes[1:], strict=True)
+    ]
+
+
+def _job_gaussians(jobs, covered) -> list[tuple[np.ndarray, ...]]:
+    """The statistics sets the launches are optimised with, each (mean_e, std_e, mean_n,
+    std_n): their job's, (L, A) for one job and per launch (D, L, A) for several; then,
+    when every launch's job has ``day_stats`` for its day, those, per launch (D, L, A)."""
+    owners = [(j, str(d)[:10]) for j, c in zip(jobs, covered, strict=True) for d in c.days]
+    if len(jobs) == 1:
+        sets = [jobs[0].plan.stats.gaussians()]
+    else:
+        of_job = [j.plan.stats.gaussians() for j in jobs]
+        index = np.repeat(np.arange(len(jobs)), [c.days.size for c in covered])
+        sets = [tuple(np.stack(g)[index] for g in zip(*of_job, strict=True))]
+    if all(j.day_stats and k in j.day_stats for j, k in owners):
+        per_day = [j.day_stats[k].gaussians() for j, k in owners]
+        sets.append(tuple(np.stack(g) for g in zip(*per_day, strict=True)))
+    return sets
+
+
+def _optimize_launches(jobs, covered, cov: _Coverage, fc_field, an_field, last_analysis_s):
+    """:func:`optimize_days` of every launch of the jobs at once (``cov``: their coverage,
+    joined in job order, as the fields' runs are): (arrays, cross-validated arrays or
+    None), each (D, L, ...)."""
+    plan, days = jobs[0].plan, cov.days
+    fc_reason, an_reason = cov.fc_reason.copy(), cov.an_reason.copy()
+    n_days, n_leads = days.size, plan.leads_h.size
+    launch_s = to_seconds(days)
+    fc_ok = (fc_reason == "").ravel()
+    forecast_run = np.full(fc_ok.size, -1)
     forecast_run[fc_ok] = np.arange(fc_ok.sum())
-    for r, k in enumerate(np.flatnonzero(fc_ok)):
-        if not fc_field.finite_run[r]:
+    for k in np.flatnonzero(fc_ok):
+        if not fc_field.finite_run[forecast_run[k]]:
             fc_reason.flat[k] = (
-                f"NaN in forecast {iso(inits_s.flat[k])} ({lead_source(plan.leads_h[k % n_leads])})"
+                f"NaN in forecast {iso(cov.inits_s.flat[k])} "
+                f"({lead_source(plan.leads_h[k % n_leads])})"
             )
             forecast_run[k] = -1
-    an_reason = analysis_availability(launch_s, flight_s, ana)
-    an_ok = an_reason == ""
     analysis_run = np.full(n_days, -1)
-    an_field = None
-    if an_ok.any():
-        an_field = AnalysisField.from_dataset(ana, days[an_ok], t_end[an_ok])
-        analysis_run[an_ok] = np.arange(an_ok.sum())
-        for r, i in enumerate(np.flatnonzero(an_ok)):
-            if not an_field.finite_run[r]:
-                an_reason[i], analysis_run[i] = "NaN in the analyses (actual)", -1
+    analysis_run[an_reason == ""] = np.arange(int((an_reason == "").sum()))
+    for i in np.flatnonzero(analysis_run >= 0):
+        if not an_field.finite_run[analysis_run[i]]:
+            an_reason[i], analysis_run[i] = "NaN in the analyses (actual)", -1
     fixed = None
-    if issued_f_opt:
+    if any(j.issued_f_opt for j in jobs):
         fixed = np.array(
-            [issued_f_opt.get(str(d)[:10], np.full(n_leads, np.nan)) for d in days], dtype=float
+            [
+                (j.issued_f_opt or {}).get(str(d)[:10], np.full(n_leads, np.nan))
+                for j, c in zip(jobs, covered, strict=True)
+                for d in c.days
+            ],
+            dtype=float,
         )
     runs = {"forecast_run": forecast_run.reshape(n_days, n_leads), "analysis_run": analysis_run}
     grid = fly_grid(plan, fc_field, launch_s, runs["forecast_run"])
-    beyond = launch_s + flight_s > float(to_seconds(ana["time"].values).max())
-    sets: list[tuple[np.ndarray, ...]] = [plan.stats.gaussians()]  # (L, A)
-    keys = [str(d)[:10] for d in days]
-    cross = bool(day_stats) and all(k in day_stats for k in keys)
-    if cross:
-        per_day = [day_stats[k].gaussians() for k in keys]
-        sets.append(tuple(np.stack(g) for g in zip(*per_day, strict=True)))  # (D, L, A)
+    beyond = launch_s + plan.slowest_flight_s() > last_analysis_s
     results = []
-    for gaussians in sets:
+    for gaussians in _job_gaussians(jobs, covered):
         arrays = optimize_days(
             plan,
             fc_field,
@@ -130,13 +223,14 @@ def optimize_block(
             grid=grid,
             gaussians=gaussians,
         )
-        arrays.update(explanations(plan, gaussians, arrays, fc_reason, an_reason, beyond, inits_s))
-        arrays["run_init_s"] = inits_s
+        arrays.update(
+            explanations(plan, gaussians, arrays, fc_reason, an_reason, beyond, cov.inits_s)
+        )
+        arrays["run_init_s"] = cov.inits_s
         results.append(arrays)
-    cv = None
-    if cross:  # decided per (day, lead) only: the per-altitude arrays are not kept
-        cv = {k: a for k, a in results[1].items() if a.ndim == 2}
-    return BlockResult(days, results[0], skipped, cv)
+    # the cross-validated set is decided per (day, lead) only: no per-altitude arrays kept
+    cv = {k: a for k, a in results[1].items() if a.ndim == 2} if len(results) > 1 else None
+    return results[0], cv
 
 
 def explanations(plan: DayPlan, gaussians, arrays, fc_reason, an_reason, beyond, inits_s) -> dict:
@@ -208,9 +302,17 @@ def merge_blocks(parts: list[BlockResult]) -> BlockResult:
     )
 
 
-def split_blocks(days: np.ndarray) -> list[np.ndarray]:
-    """``days`` in consecutive blocks of at most BLOCK_DAYS, of nearly equal sizes."""
-    return np.array_split(days, -(-days.size // BLOCK_DAYS)) if days.size else []
+def split_dates(days_per_job: list[np.ndarray]) -> list[np.ndarray]:
+    """The dates of the launches of every job in consecutive blocks of nearly equal sizes,
+    at most BLOCK_DAYS dates and BLOCK_LAUNCHES launches each (one date per launch: the
+    blocks of BLOCK_DAYS days)."""
+    dates = np.unique(np.concatenate([np.asarray(d, "datetime64[ns]") for d in days_per_job]))
+    dates = np.unique(dates.astype("datetime64[D]"))
+    if not dates.size:
+        return []
+    per_date = max(sum(np.asarray(d).size for d in days_per_job) / dates.size, 1.0)
+    size = max(min(BLOCK_DAYS, int(BLOCK_LAUNCHES // per_date)), 1)
+    return np.array_split(dates, -(-dates.size // size))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -226,39 +328,38 @@ class DaySets:
     day_stats: dict | None = None
 
 
-def _day_sets_block(item, *, jobs: list[DaySets], analysis_paths, forecast_paths) -> BlockResult:
-    """:func:`optimize_block` of the block ``item`` = (job index, launch datetimes)."""
-    j, days = item
-    job = jobs[j]
-    return optimize_block(
-        days,
-        plan=job.plan,
-        analysis_paths=analysis_paths,
-        forecast_paths=forecast_paths,
-        issued_f_opt=job.issued or None,
-        day_stats=job.day_stats or None,
-    )
+def _day_sets_block(
+    item, *, jobs: list[DaySets], analysis_paths, forecast_paths
+) -> list[BlockResult]:
+    """:func:`optimize_block` of the task ``item`` = (set index, dates): every job's
+    launches of that set on those dates."""
+    s, dates = item
+    block_jobs = []
+    for job in jobs:
+        days = job.sets[s]
+        block_jobs.append(
+            BlockJob(
+                days[np.isin(days.astype("datetime64[D]"), dates)],
+                job.plan,
+                job.issued or None,
+                job.day_stats or None,
+            )
+        )
+    return optimize_block(block_jobs, analysis_paths=analysis_paths, forecast_paths=forecast_paths)
 
 
 def optimize_day_sets(cfg, rep, jobs: list[DaySets]) -> list[list[BlockResult]]:
-    """Every set of every job in blocks through dask, one task list for all; returns each
-    job's sets, merged. The tasks go set by set, then block by block, then job by job: the
-    jobs of a launch window (its hours) cover the same dates, so consecutive tasks read the
-    same stored chunks, decoded once (:mod:`pipeline.atmosphere.snapshots`)."""
+    """Every set of every job in blocks of dates through dask, one task per (set, block)
+    holding every job (the hours of a launch window cover the same dates, and their runs
+    share the snapshots read once: :func:`optimize_block`); returns each job's sets, merged."""
     analysis_paths, forecast_paths = input_paths(cfg)
-    blocks = [[split_blocks(days) for days in job.sets] for job in jobs]
-    order = sorted(  # set, then block, then job
-        (s, k, j)
-        for j, per_set in enumerate(blocks)
-        for s, b in enumerate(per_set)
-        for k in range(len(b))
-    )
-    where: dict[tuple[int, int], list[int]] = {}
-    for i, (s, _, j) in enumerate(order):
-        where.setdefault((j, s), []).append(i)
+    n_sets = max((len(job.sets) for job in jobs), default=0)
+    items = [
+        (s, dates) for s in range(n_sets) for dates in split_dates([job.sets[s] for job in jobs])
+    ]
     results = map_blocks(
         _day_sets_block,
-        [(j, blocks[j][s][k]) for s, k, j in order],
+        items,
         cfg,
         rep,
         label="optimize",
@@ -266,7 +367,11 @@ def optimize_day_sets(cfg, rep, jobs: list[DaySets]) -> list[list[BlockResult]]:
         analysis_paths=analysis_paths,
         forecast_paths=forecast_paths,
     )
+    of_set = [s for s, _ in items]
     return [
-        [merge_blocks([results[i] for i in where.get((j, s), [])]) for s in range(len(job.sets))]
+        [
+            merge_blocks([r[j] for r, s_item in zip(results, of_set, strict=True) if s_item == s])
+            for s in range(len(job.sets))
+        ]
         for j, job in enumerate(jobs)
     ]

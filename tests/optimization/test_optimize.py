@@ -9,7 +9,7 @@ import pytest
 from pipeline.atmosphere.wind_field import to_seconds
 from pipeline.constants import R_EARTH_M
 from pipeline.io.writers import write_era5_analysis, write_forecast
-from pipeline.optimization.blocks import optimize_block
+from pipeline.optimization.blocks import BlockJob, optimize_block
 from pipeline.optimization.flights import DayPlan, flown_free_lifts, fly, fly_grid, optimize_days
 from pipeline.stats.error_stats import VelocityErrorStats
 from pipeline.stats.probability import free_lift_grid, optimize_free_lift
@@ -248,7 +248,10 @@ def world_files(tmp_path_factory):
 
 
 def _block(days, files, plan):
-    return optimize_block(days, plan=plan, analysis_paths=files[1], forecast_paths=files[2])
+    (result,) = optimize_block(
+        [BlockJob(days, plan)], analysis_paths=files[1], forecast_paths=files[2]
+    )
+    return result
 
 
 TEXT = ("reason", "outcome", "outcome_reason")
