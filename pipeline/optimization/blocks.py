@@ -25,7 +25,7 @@ from pipeline.timeaxis import iso, to_datetime64, to_seconds
 
 BLOCK_DAYS = 32
 """Launch days per dask task: their (day, lead, free lift) trajectories fly in one call."""
-BLOCK_LAUNCHES = 192
+BLOCK_LAUNCHES = 96
 """Launches per dask task in a launch window (8 days of 24 hours): every hour's runs are in
 the task's fields, which grow with the dates of the block."""
 
@@ -229,7 +229,7 @@ def _optimize_launches(jobs, covered, cov: _Coverage, fc_field, an_field, last_a
         arrays["run_init_s"] = cov.inits_s
         results.append(arrays)
     # the cross-validated set is decided per (day, lead) only: no per-altitude arrays kept
-    cv = {k: a for k, a in results[1].items() if a.ndim == 2} if len(results) > 1 else None
+    cv = _per_lead(results[1]) if len(results) > 1 else None
     return results[0], cv
 
 
@@ -326,6 +326,13 @@ class DaySets:
     sets: list[np.ndarray]
     issued: dict | None = None
     day_stats: dict | None = None
+    decided_only: tuple[int, ...] = ()
+    """The sets of which only the (day, lead) arrays are kept (what the decisions read)."""
+
+
+def _per_lead(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The (day, lead) arrays of ``arrays``: what the decisions read."""
+    return {k: a for k, a in arrays.items() if a.ndim == 2}
 
 
 def _day_sets_block(
@@ -345,7 +352,13 @@ def _day_sets_block(
                 job.day_stats or None,
             )
         )
-    return optimize_block(block_jobs, analysis_paths=analysis_paths, forecast_paths=forecast_paths)
+    results = optimize_block(
+        block_jobs, analysis_paths=analysis_paths, forecast_paths=forecast_paths
+    )
+    return [
+        dataclasses.replace(r, arrays=_per_lead(r.arrays)) if s in job.decided_only else r
+        for r, job in zip(results, jobs, strict=True)
+    ]
 
 
 def optimize_day_sets(cfg, rep, jobs: list[DaySets]) -> list[list[BlockResult]]:

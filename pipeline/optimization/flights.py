@@ -96,6 +96,9 @@ def fly(integrate, field, launch_s, plan: DayPlan, t_h_s: np.ndarray, run):
     return lat, lon
 
 
+GRID_VALUES_PER_SLICE = 2**20
+"""P_hat on the grid is evaluated for this many (day, lead, free lift, altitude) values at a
+time: its temporaries (a dozen of that size, float64) stay under about 100 MB."""
 FLOWN_EVERY = 8
 """Grid free lifts per flown one in :func:`fly_grid`. On the default world the interpolated
 trajectories are within 3 m of flown ones (P_hat within 1e-4, no decision changes)."""
@@ -250,7 +253,19 @@ def optimize_days(
         mean_n[..., None, :],
         std_n[..., None, :],
     )
-    p_grid = p_hat(lat, lon, t_h_grid, *per_free_lift, *band)
+    per_slice = max(GRID_VALUES_PER_SLICE // max(lat[0].size, 1), 1)  # days
+    p_grid = np.concatenate(
+        [
+            p_hat(
+                lat[d : d + per_slice],
+                lon[d : d + per_slice],
+                t_h_grid,
+                *(g[d : d + per_slice] if g.ndim == 4 else g for g in per_free_lift),
+                *band,
+            )
+            for d in range(0, n_days, per_slice)
+        ]
+    )
     day_i, lead_i = np.indices((n_days, n_leads))
 
     def p_hat_at(x: np.ndarray) -> np.ndarray:

@@ -253,7 +253,11 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
         camp, hist = hour_days(camp_all, hour), hour_days(hist_all, hour)
         folds = leave_one_winter_out(cfg, plan, hist, hour) if hist.size else None
         sets = DaySets(
-            plan, [camp, hist], issued_f_opt(old, camp, leads), folds.day_stats if folds else None
+            plan,
+            [camp, hist],
+            issued_f_opt(old, camp, leads),
+            folds.day_stats if folds else None,
+            decided_only=(1,),  # the history: its rows only, not optimize.nc
         )
         jobs.append(_HourJob(hour, stats, thresholds, folds, sets))
     parts = []
