@@ -57,13 +57,11 @@ def run_covers(steps_s: np.ndarray, init_s, lo_s, hi_s) -> np.ndarray:
 def analysis_availability(launch_s, top_s, ana) -> np.ndarray:
     """Per day "" or why the analyses do not cover launch .. launch + top_s ("actual")."""
     ok = analyses_cover(to_seconds(ana["time"].values), launch_s, launch_s + top_s)
-    return np.array(
-        [
-            "" if ok[i] else f"analyses {iso(t)} .. {iso(t + top_s)} (actual) incomplete"
-            for i, t in enumerate(launch_s)
-        ],
-        dtype=object,
-    )
+    reason = np.full(np.shape(launch_s), "", dtype=object)
+    for i in np.flatnonzero(~ok):
+        t = launch_s[i]
+        reason[i] = f"analyses {iso(t)} .. {iso(t + top_s)} (actual) incomplete"
+    return reason
 
 
 def run_axes(fc) -> tuple[np.ndarray, np.ndarray]:
@@ -85,10 +83,11 @@ def forecast_availability(launch_s, top_s, fc, leads_h) -> tuple[np.ndarray, dic
         init_s = forecast_inits_s(init_all, launch_s - lead * 3600.0)
         inits[lead] = init_s
         no_steps = ~run_covers(steps_s, init_s, launch_s, launch_s + top_s)
-        for i in range(launch_s.size):
-            if not np.isin(init_s[i], init_all):
+        absent = ~np.isin(init_s, init_all)
+        for i in np.flatnonzero(absent | no_steps):
+            if absent[i]:
                 reason[i, j] = f"forecast init {iso(init_s[i])} ({lead_source(lead)}) missing"
-            elif no_steps[i]:
+            else:
                 reason[i, j] = (
                     f"forecast {iso(init_s[i])} ({lead_source(lead)}) has no "
                     f"steps to {(launch_s[i] + top_s - init_s[i]) / 3600:g} h"

@@ -29,6 +29,24 @@ def window_launches(dates, schedule: Schedule) -> np.ndarray:
     return np.sort((day0[:, None] + hours[None, :]).ravel())
 
 
+def date_blocks(launch_sets, max_dates: int, max_launches: int) -> list[np.ndarray]:
+    """The dates (datetime64[D]) of the launches of ``launch_sets`` (datetime64 arrays) in
+    consecutive blocks of nearly equal sizes, of at most ``max_dates`` dates and about
+    ``max_launches`` launches (all the hours of a date stay in its block)."""
+    sets = [np.asarray(s, dtype="datetime64[ns]") for s in launch_sets]
+    dates = np.unique(np.concatenate([s.astype("datetime64[D]") for s in sets]))
+    if not dates.size:
+        return []
+    per_date = sum(s.size for s in sets) / dates.size
+    size = max(min(max_dates, int(max_launches // per_date)), 1)
+    return np.array_split(dates, -(-dates.size // size))
+
+
+def on_dates(launches: np.ndarray, dates: np.ndarray) -> np.ndarray:
+    """The launches (datetime64) whose date is one of ``dates``."""
+    return launches[np.isin(launches.astype("datetime64[D]"), dates)]
+
+
 def launch_hour(days) -> np.ndarray:
     """The launch hour UTC (int) of launch datetimes."""
     d = np.asarray(days, dtype="datetime64[ns]")

@@ -88,8 +88,9 @@ _BLOCKS = _BlockGraphs(keep=32)
 
 def _chunk_bounds(var, dim: str) -> np.ndarray:
     """Positions where the stored chunks of ``var`` along ``dim`` start, and its length."""
-    sizes = var.chunksizes.get(dim) if var.chunks is not None else None
-    return np.cumsum([0, *sizes]) if sizes else np.array([0, var.sizes[dim]])
+    if var.chunks is None:
+        return np.array([0, var.sizes[dim]])
+    return np.cumsum([0, *var.chunks[var.dims.index(dim)]])
 
 
 def load_snapshots(ds, dims: tuple[str, ...], **indexers) -> dict[str, np.ndarray]:
@@ -118,11 +119,11 @@ def load_snapshots(ds, dims: tuple[str, ...], **indexers) -> dict[str, np.ndarra
 def _decoded(var, name: str, lead: str, chunk: int, lo: int, hi: int) -> np.ndarray:
     """Chunk ``chunk`` of ``var`` along ``lead`` (positions lo..hi-1) as float32, decoded
     once per process."""
-    one_block = var.chunks is not None and all(
-        len(var.chunksizes[d]) == 1 for d in var.dims if d != lead
-    )
 
     def read() -> np.ndarray:
+        one_block = var.chunks is not None and all(
+            len(n) == 1 for d, n in zip(var.dims, var.chunks, strict=True) if d != lead
+        )
         if one_block:
             index = tuple(chunk if d == lead else 0 for d in var.dims)
             return np.asarray(_BLOCKS.block(var.data, index), dtype=np.float32)

@@ -346,7 +346,10 @@ class ForecastField(_PressureLevelField):
         for dim in ("init", "step"):
             if dim not in ds.dims:
                 raise DataError(f"forecast: dataset needs dim {dim!r}; dims are {tuple(ds.dims)}")
-        ds = ds.sortby("init").sortby("step")
+        for dim in ("init", "step"):  # sortby builds graph layers: only when needed
+            values = ds[dim].values
+            if not np.all(values[1:] > values[:-1]):
+                ds = ds.sortby(dim)
         init_all = to_seconds(ds["init"].values)
         step_all = step_seconds(ds["step"].values)
         init_s = np.atleast_1d(to_seconds(inits))

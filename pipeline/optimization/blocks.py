@@ -17,6 +17,7 @@ import numpy as np
 
 from pipeline.compute import map_blocks
 from pipeline.coverage import analysis_availability, forecast_availability
+from pipeline.days import date_blocks, on_dates
 from pipeline.io.inputs import input_paths
 from pipeline.io.readers import open_cached
 from pipeline.optimization.flights import DayPlan, first_gap_m, fly_grid, optimize_days
@@ -302,19 +303,6 @@ def merge_blocks(parts: list[BlockResult]) -> BlockResult:
     )
 
 
-def split_dates(days_per_job: list[np.ndarray]) -> list[np.ndarray]:
-    """The dates of the launches of every job in consecutive blocks of nearly equal sizes,
-    at most BLOCK_DAYS dates and BLOCK_LAUNCHES launches each (one date per launch: the
-    blocks of BLOCK_DAYS days)."""
-    dates = np.unique(np.concatenate([np.asarray(d, "datetime64[ns]") for d in days_per_job]))
-    dates = np.unique(dates.astype("datetime64[D]"))
-    if not dates.size:
-        return []
-    per_date = max(sum(np.asarray(d).size for d in days_per_job) / dates.size, 1.0)
-    size = max(min(BLOCK_DAYS, int(BLOCK_LAUNCHES // per_date)), 1)
-    return np.array_split(dates, -(-dates.size // size))
-
-
 @dataclasses.dataclass(frozen=True)
 class DaySets:
     """Sets of launch datetimes optimised with one plan (one launch hour of a window):
@@ -341,17 +329,10 @@ def _day_sets_block(
     """:func:`optimize_block` of the task ``item`` = (set index, dates): every job's
     launches of that set on those dates."""
     s, dates = item
-    block_jobs = []
-    for job in jobs:
-        days = job.sets[s]
-        block_jobs.append(
-            BlockJob(
-                days[np.isin(days.astype("datetime64[D]"), dates)],
-                job.plan,
-                job.issued or None,
-                job.day_stats or None,
-            )
-        )
+    block_jobs = [
+        BlockJob(on_dates(job.sets[s], dates), job.plan, job.issued or None, job.day_stats or None)
+        for job in jobs
+    ]
     results = optimize_block(
         block_jobs, analysis_paths=analysis_paths, forecast_paths=forecast_paths
     )
@@ -368,7 +349,9 @@ def optimize_day_sets(cfg, rep, jobs: list[DaySets]) -> list[list[BlockResult]]:
     analysis_paths, forecast_paths = input_paths(cfg)
     n_sets = max((len(job.sets) for job in jobs), default=0)
     items = [
-        (s, dates) for s in range(n_sets) for dates in split_dates([job.sets[s] for job in jobs])
+        (s, dates)
+        for s in range(n_sets)
+        for dates in date_blocks([job.sets[s] for job in jobs], BLOCK_DAYS, BLOCK_LAUNCHES)
     ]
     results = map_blocks(
         _day_sets_block,

@@ -10,7 +10,8 @@ reference ascent profile t_h(h) (pipeline.balloon.ascent, Morani Eqs. 6-11), the
 
 A day whose data are incomplete (the sounding analysis, an analysis hour of the ascent, a
 forecast init or a step of the ascent missing, or NaN in any of them) is skipped and listed
-with its reason in manifest.json. Days are integrated in blocks of BLOCK_DAYS through
+with its reason in manifest.json. Days are integrated in blocks of dates (BLOCK_DAYS, or
+BLOCK_LAUNCHES launches in a window) through
 pipeline.compute (dask), every source of a block in three vectorised calls. A re-run keeps
 the days already in trajectories.nc when the parts of the configuration that shape the
 trajectories are unchanged (:mod:`pipeline.build_key`) and computes only the
@@ -34,7 +35,14 @@ from pipeline.build_key import build_sha256
 from pipeline.compute import map_blocks
 from pipeline.config import Config
 from pipeline.coverage import data_availability
-from pipeline.days import all_days, altitude_grid, reference_ascent, source_names
+from pipeline.days import (
+    all_days,
+    altitude_grid,
+    date_blocks,
+    on_dates,
+    reference_ascent,
+    source_names,
+)
 from pipeline.io.atomic import write_netcdf_atomic
 from pipeline.io.inputs import input_paths
 from pipeline.io.manifest import describe_inputs, update_manifest
@@ -46,6 +54,9 @@ from pipeline.trajectory import integrate_ascents
 
 BLOCK_DAYS = 32
 """Days per dask task (every source of a block goes through three vectorised calls)."""
+BLOCK_LAUNCHES = 96
+"""Launches per dask task in a launch window (4 days of 24 hours): a block's runs share
+their snapshots, which are read once per block."""
 SUBSTEPS = 1
 """Integration steps per altitude-grid interval (pipeline.trajectory)."""
 SCHEME = "explicit midpoint in altitude, one wind evaluation per step, pipeline.trajectory"
@@ -258,7 +269,7 @@ def run(cfg: Config, rep, **options) -> list[Path]:
         f"build-db: {todo.size} day(s) to compute"
         + (f", {kept.sizes['day']} kept from {out_path}" if kept is not None else "")
     )
-    blocks = [todo[i : i + BLOCK_DAYS] for i in range(0, todo.size, BLOCK_DAYS)]
+    blocks = [on_dates(todo, d) for d in date_blocks([todo], BLOCK_DAYS, BLOCK_LAUNCHES)]
     results = map_blocks(
         build_block,
         blocks,
