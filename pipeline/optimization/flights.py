@@ -96,9 +96,9 @@ def fly(integrate, field, launch_s, plan: DayPlan, t_h_s: np.ndarray, run):
     return lat, lon
 
 
-GRID_VALUES_PER_SLICE = 2**20
+GRID_VALUES_PER_SLICE = 2**18
 """P_hat on the grid is evaluated for this many (day, lead, free lift, altitude) values at a
-time: its temporaries (a dozen of that size, float64) stay under about 100 MB."""
+time: its temporaries (a dozen of that size, float64) stay under about 25 MB."""
 FLOWN_EVERY = 8
 """Grid free lifts per flown one in :func:`fly_grid`. On the default world the interpolated
 trajectories are within 3 m of flown ones (P_hat within 1e-4, no decision changes)."""

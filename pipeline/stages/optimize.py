@@ -51,6 +51,7 @@ from pipeline.outputs import (
     STOP,
     THRESHOLDS_NAME,
     UNKNOWN,
+    lead_source,
     synthetic_label,
 )
 from pipeline.stats.error_stats import VelocityErrorStats
@@ -150,21 +151,31 @@ class Folds:
     """Why no day is out of sample ("": the history holds several winters)."""
 
 
-def leave_one_winter_out(cfg, plan, days: np.ndarray, hour: int | None) -> Folds:
+class History(NamedTuple):
+    """What the folds are made of, read once for every hour: the velocity errors of
+    error_stats.nc (days, e_east, e_north of the lead sources) and trajectories.nc."""
+
+    errors: tuple[np.ndarray, np.ndarray, np.ndarray]
+    db: products.TrajectoryDB
+
+    @classmethod
+    def read(cls, cfg, sources) -> History:
+        errors = products.read_velocity_errors(cfg.out_dir / ERROR_STATS_NAME, list(sources))
+        return cls(errors, products.open_trajectories(cfg))
+
+
+def leave_one_winter_out(cfg, plan, days: np.ndarray, hour: int | None, history: History) -> Folds:
     """The folds for the history ``days`` at launch ``hour`` of a window (None: no window):
-    statistics from error_stats.nc (``e_east``, ``e_north``) and thresholds (the Table 2 I1
-    of trajectories.nc) of the other winters."""
+    statistics from the velocity errors (``e_east``, ``e_north``) and thresholds (the Table
+    2 I1 of the trajectories) of the other winters."""
     months = cfg.schedule.season_months
     sources = list(plan.stats.sources)
-    err_days, e_east, e_north = products.read_velocity_errors(
-        cfg.out_dir / ERROR_STATS_NAME, sources
-    )
+    (err_days, e_east, e_north), db = history
     fit = np.isin(err_days, hour_days(history_days(cfg), hour))
     winters = winter_of(days, months)
     stats = fold_statistics(
         e_east[fit], e_north[fit], winter_of(err_days[fit], months), plan.stats, winters
     )
-    db = products.open_trajectories(cfg)
     hist = products.history_mask(cfg, db) & np.isin(db.day, hour_days(db.day, hour))
     t = cfg.target
     outcome = zone_outcome(
@@ -213,6 +224,33 @@ class _HourResult(NamedTuple):
     cv_rows: pd.DataFrame | None
 
 
+def _hour_jobs(cfg, leads, alt, camp_all, hist_all, old) -> list[_HourJob]:
+    """One job per launch hour of the window (one, None, without a window): its statistics,
+    thresholds, folds and days."""
+    hours = cfg.schedule.window_hours if cfg.schedule.windowed else (None,)
+    history = History.read(cfg, [lead_source(x) for x in leads]) if hist_all.size else None
+    jobs = []
+    for hour in hours:
+        stats = lead_stats(cfg, leads, alt, launch_hour=hour)
+        thresholds = products.read_thresholds(
+            cfg.out_dir / THRESHOLDS_NAME, leads, launch_hour=hour
+        )
+        plan = make_plan(cfg, alt, leads, stats)
+        camp, hist = hour_days(camp_all, hour), hour_days(hist_all, hour)
+        folds = (
+            leave_one_winter_out(cfg, plan, hist, hour, history) if history and hist.size else None
+        )
+        sets = DaySets(
+            plan,
+            [camp, hist],
+            issued_f_opt(old, camp, leads),
+            folds.day_stats if folds else None,
+            decided_only=(1,),  # the history: its rows only, not optimize.nc
+        )
+        jobs.append(_HourJob(hour, stats, thresholds, folds, sets))
+    return jobs
+
+
 def cross_validated_rows(cfg, history: BlockResult, folds: Folds, hour: int | None):
     """decisions_cv.csv rows (DESIGN 4.7): each winter's days, optimised with the other
     winters' statistics (``history.cross_validated``), decided with their thresholds;
@@ -244,22 +282,7 @@ def run(cfg, rep, day=None, **_options) -> list[Path]:
     camp_all, hist_all = _select_days(cfg, day)
     out = cfg.out_dir
     old = products.read_decisions_record(out / DECISIONS_NAME) if day is not None else None
-    hours = cfg.schedule.window_hours if cfg.schedule.windowed else (None,)
-    jobs = []
-    for hour in hours:
-        stats = lead_stats(cfg, leads, alt, launch_hour=hour)
-        thresholds = products.read_thresholds(out / THRESHOLDS_NAME, leads, launch_hour=hour)
-        plan = make_plan(cfg, alt, leads, stats)
-        camp, hist = hour_days(camp_all, hour), hour_days(hist_all, hour)
-        folds = leave_one_winter_out(cfg, plan, hist, hour) if hist.size else None
-        sets = DaySets(
-            plan,
-            [camp, hist],
-            issued_f_opt(old, camp, leads),
-            folds.day_stats if folds else None,
-            decided_only=(1,),  # the history: its rows only, not optimize.nc
-        )
-        jobs.append(_HourJob(hour, stats, thresholds, folds, sets))
+    jobs = _hour_jobs(cfg, leads, alt, camp_all, hist_all, old)
     parts = []
     for job, (campaign, history) in zip(
         jobs, optimize_day_sets(cfg, rep, [j.sets for j in jobs]), strict=True
