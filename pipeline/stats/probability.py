@@ -92,6 +92,8 @@ def _gaussian_interval(lo, hi, mean, std) -> np.ndarray:
     std = np.asarray(std, dtype=float)[..., None]
     with np.errstate(invalid="ignore", divide="ignore"):
         spread = ndtr((hi - mean) / std) - ndtr((lo - mean) / std)
+    if np.all(std > 0):  # no point mass and no NaN statistics: the spread is the answer
+        return spread
     point = ((lo <= mean) & (mean <= hi)).astype(float)
     point = np.where(np.isnan(lo) | np.isnan(hi) | np.isnan(mean), np.nan, point)
     return np.where(std > 0, spread, np.where(std == 0, point, np.nan))
@@ -146,9 +148,16 @@ def _to_band(x, i0, i1, w) -> np.ndarray:
 
 
 def _band_inputs(arrays, altitude_m, h1_m, h2_m):
+    """The band altitudes and ``arrays`` interpolated to them, broadcast together (each is
+    interpolated in its own shape: the statistics and t_h are much smaller than positions)."""
     band, i0, i1, w = band_altitudes(altitude_m, h1_m, h2_m)
-    full = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
-    return band, [_to_band(a, i0, i1, w) for a in full]
+    n_alt = np.broadcast_shapes(*(np.shape(a)[-1:] for a in arrays))
+    on_band = []
+    for a in arrays:
+        a = np.asarray(a, dtype=float)
+        a = np.broadcast_to(a, (*a.shape[:-1], *n_alt))  # altitude axis of size 1
+        on_band.append(_to_band(a, i0, i1, w))
+    return band, np.broadcast_arrays(*on_band)
 
 
 def _max_over_band(p: np.ndarray, t_h_s: np.ndarray, band_m: np.ndarray, return_altitude: bool):
