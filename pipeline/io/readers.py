@@ -225,8 +225,16 @@ def open_forecast(
     return _open_many(paths_or_glob, "forecast", require, check)
 
 
+OPEN_FILES = 6
+"""Input files kept open at once by the stages (xarray's file cache, least recently used
+closed first, reopened when read again): the blocks in flight read a few months' files, and
+an open file holds a few MB of the HDF5 library's caches (18 winters of files: 1.7 GB for
+build-db with all 108 open, 0.98 GB with 8)."""
+
+
 @functools.lru_cache(maxsize=4)
 def _open_cached(kind: str, key: tuple) -> xr.Dataset:
+    xr.set_options(file_cache_maxsize=OPEN_FILES)
     opener = open_analysis if kind == "analysis" else open_forecast
     return opener([k[0] for k in key], check=False)
 
@@ -267,6 +275,7 @@ __all__ = [
     "CHUNK_BYTES",
     "KINDS_READ",
     "NETCDF_CHUNK_CACHE_BYTES",
+    "OPEN_FILES",
     "REQUIRED",
     "VARIABLE_MAP",
     "canonicalize",
