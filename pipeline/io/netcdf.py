@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 from pathlib import Path
 
 import xarray as xr
@@ -34,22 +33,20 @@ def check_netcdf3_size(path: Path) -> None:
 NETCDF_CHUNK_CACHE_BYTES = 0
 """Chunk cache of each variable of the netCDF files we read [bytes] (netCDF-C: 64 MiB):
 none, since every read covers whole stored chunks (pipeline.io.canonical) and decoded
-chunks are kept by pipeline.atmosphere.snapshots; 256 KiB held 110 MB over 18 winters."""
+chunks are kept by pipeline.atmosphere.snapshots; 256 KiB held 110 MB over 18 winters, and
+a file xarray reopened with netCDF-C's default 64 MiB took window build-db 0.78 -> 1.2 GB."""
 
 
-@contextlib.contextmanager
-def small_chunk_cache():
-    """Files opened inside keep at most :data:`NETCDF_CHUNK_CACHE_BYTES` of decompressed chunks
-    per variable (netCDF-C keeps 64 MiB, and xarray keeps the files open, so memory would grow
-    with the files read). Writers keep the default."""
+def use_small_chunk_cache() -> None:
+    """Files opened from now on in this process keep at most :data:`NETCDF_CHUNK_CACHE_BYTES`
+    of decompressed chunks per variable (netCDF-C keeps 64 MiB, and the files stay open, so
+    memory would grow with the files read). Process-wide, not around each open: xarray
+    reopens a file it closed (:data:`pipeline.io.readers.OPEN_FILES`) with the library's
+    setting of the moment. Writes are not slowed: the products are written whole."""
     import netCDF4
 
-    size, nelems, preemption = netCDF4.get_chunk_cache()
-    netCDF4.set_chunk_cache(min(size, NETCDF_CHUNK_CACHE_BYTES), nelems, preemption)
-    try:
-        yield
-    finally:
-        netCDF4.set_chunk_cache(size, nelems, preemption)
+    _, nelems, preemption = netCDF4.get_chunk_cache()
+    netCDF4.set_chunk_cache(NETCDF_CHUNK_CACHE_BYTES, nelems, preemption)
 
 
 def open_netcdf(path: Path) -> xr.Dataset:
@@ -57,8 +54,8 @@ def open_netcdf(path: Path) -> xr.Dataset:
     left numeric."""
     check_netcdf3_size(path)
     kwargs: dict = {"engine": "netcdf4", "decode_timedelta": False, "cache": False}
-    with small_chunk_cache():
-        try:
-            return xr.open_dataset(path, **kwargs)
-        except ValueError:  # times it cannot decode: open undecoded to say what it is
-            return xr.open_dataset(path, decode_times=False, **kwargs)
+    use_small_chunk_cache()
+    try:
+        return xr.open_dataset(path, **kwargs)
+    except ValueError:  # times it cannot decode: open undecoded to say what it is
+        return xr.open_dataset(path, decode_times=False, **kwargs)

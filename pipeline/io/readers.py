@@ -225,11 +225,11 @@ def open_forecast(
     return _open_many(paths_or_glob, "forecast", require, check)
 
 
-OPEN_FILES = 6
+OPEN_FILES = 12
 """Input files kept open at once by the stages (xarray's file cache, least recently used
 closed first, reopened when read again): the blocks in flight read a few months' files, and
-an open file holds a few MB of the HDF5 library's caches (18 winters of files: 1.7 GB for
-build-db with all 108 open, 0.98 GB with 8)."""
+an open file holds the HDF5 library's caches (18 winters of files, build-db: 1.7 GB with all
+108 open, 0.80 GB with 12)."""
 
 
 @functools.lru_cache(maxsize=4)
