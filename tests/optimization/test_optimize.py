@@ -440,3 +440,30 @@ def test_interpolation_next_to_a_trajectory_that_left_the_data_is_flown():
     assert 0.10 < plan.free_lift[left].max() < 0.115 and left[-1] == False  # noqa: E712
     np.testing.assert_array_equal(np.isnan(lat), np.isnan(want_lat))
     assert np.nanmax(distance_m(lat, lon, want_lat, want_lon)) < 3.0
+
+
+def test_jobs_of_one_block_equal_each_job_alone(world_files):
+    """The launch hours of a window go through one block: one forecast and one analysis field
+    for all their runs and one optimize_days call, each launch with its own job's statistics
+    and issued f_opt. Every job's arrays equal those of the job optimised alone."""
+    days = world_files[0]
+    plan = dataclasses.replace(world_plan(steps=61), leads_h=LEADS_H)
+    wide = world_plan(steps=61, std_m_s=0.9)
+    other = dataclasses.replace(plan, stats=wide.stats)
+    issued = {str(days[3])[:10]: np.array([0.12, np.nan])}
+    jobs = [BlockJob(days[:3], plan), BlockJob(days[1:], other, issued_f_opt=issued)]
+    paths = {"analysis_paths": world_files[1], "forecast_paths": world_files[2]}
+    together = optimize_block(jobs, **paths)
+    for job, joint in zip(jobs, together, strict=True):
+        (alone,) = optimize_block([job], **paths)
+        np.testing.assert_array_equal(joint.days, alone.days)
+        assert joint.skipped == alone.skipped and joint.arrays.keys() == alone.arrays.keys()
+        for k, a in alone.arrays.items():
+            if k in TEXT:
+                assert joint.arrays[k].tolist() == a.tolist(), k
+            else:
+                np.testing.assert_array_equal(joint.arrays[k], a, err_msg=k)
+    # the two jobs' statistics really differ on their shared days, and the issued f_opt holds
+    p_first, p_second = together[0].arrays["p_opt"][1:], together[1].arrays["p_opt"][:2]
+    assert np.nanmax(np.abs(p_first - p_second)) > 1e-3
+    assert together[1].arrays["f_opt"][2, 0] == 0.12
