@@ -11,6 +11,7 @@ of a window, and calls :func:`pipeline.optimization.flights.optimize_days` once 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -110,7 +111,7 @@ def _coverage(job: BlockJob, ana, fc) -> _Coverage:
     return _Coverage(days, ends, fc_reason, inits_s, an_reason, skipped)
 
 
-def _joined(parts: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
+def _joined(parts: Sequence[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
     return tuple(np.concatenate(column) for column in zip(*parts, strict=True))
 
 
@@ -141,8 +142,12 @@ def optimize_block(jobs, *, analysis_paths, forecast_paths) -> list[BlockResult]
         an_field = AnalysisField.from_dataset(ana, *_joined(an_requests))
     last_analysis_s = float(to_seconds(ana["time"].values).max())
     merged = _Coverage(
-        *(np.concatenate([getattr(c, k) for c in covered]) for k in _Coverage._fields[:-1]),
-        {d: why for c in covered for d, why in c.skipped.items()},
+        days=np.concatenate([c.days for c in covered]),
+        ends=np.concatenate([c.ends for c in covered]),
+        fc_reason=np.concatenate([c.fc_reason for c in covered]),
+        inits_s=np.concatenate([c.inits_s for c in covered]),
+        an_reason=np.concatenate([c.an_reason for c in covered]),
+        skipped={d: why for c in covered for d, why in c.skipped.items()},
     )
     sizes = np.cumsum([0, *(c.days.size for c in covered)])
     if merged.days.size == 0:

@@ -254,17 +254,14 @@ def optimize_days(
         std_n[..., None, :],
     )
     per_slice = max(GRID_VALUES_PER_SLICE // max(lat[0].size, 1), 1)  # days
+
+    def p_hat_grid(d: slice) -> np.ndarray:
+        """P_hat on the grid for the days ``d``."""
+        me, se, mn, sn = (g[d] if g.ndim == 4 else g for g in per_free_lift)
+        return p_hat(lat[d], lon[d], t_h_grid, me, se, mn, sn, *band)
+
     p_grid = np.concatenate(
-        [
-            p_hat(
-                lat[d : d + per_slice],
-                lon[d : d + per_slice],
-                t_h_grid,
-                *(g[d : d + per_slice] if g.ndim == 4 else g for g in per_free_lift),
-                *band,
-            )
-            for d in range(0, n_days, per_slice)
-        ]
+        [p_hat_grid(slice(d, d + per_slice)) for d in range(0, n_days, per_slice)]
     )
     day_i, lead_i = np.indices((n_days, n_leads))
 
