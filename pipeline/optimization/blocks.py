@@ -27,9 +27,10 @@ from pipeline.timeaxis import iso, to_datetime64, to_seconds
 
 BLOCK_DAYS = 32
 """Launch days per dask task: their (day, lead, free lift) trajectories fly in one call."""
-BLOCK_LAUNCHES = 96
-"""Launches per dask task in a launch window (8 days of 24 hours): every hour's runs are in
-the task's fields, which grow with the dates of the block."""
+BLOCK_LAUNCHES = 72
+"""Launches per dask task in a launch window (3 days of 24 hours): every hour's runs are in
+the task's fields, and its launches are optimised twice in one call (in sample and out of
+sample), so its memory grows with the dates of the block."""
 
 
 @dataclasses.dataclass
@@ -182,9 +183,11 @@ def _job_gaussians(jobs, covered) -> list[tuple[np.ndarray, ...]]:
 
 
 def _optimize_launches(jobs, covered, cov: _Coverage, fc_field, an_field, last_analysis_s):
-    """:func:`optimize_days` of every launch of the jobs at once (``cov``: their coverage,
-    joined in job order, as the fields' runs are): (arrays, cross-validated arrays or
-    None), each (D, L, ...)."""
+    """:func:`optimize_days` of every launch of the jobs in one call (``cov``: their
+    coverage, joined in job order, as the fields' runs are), twice over when the day
+    statistics are there (in sample, then with each day's own: the refinements run on twice
+    the problems instead of twice): (arrays, cross-validated arrays or None), each
+    (D, L, ...)."""
     plan, days = jobs[0].plan, cov.days
     fc_reason, an_reason = cov.fc_reason.copy(), cov.an_reason.copy()
     n_days, n_leads = days.size, plan.leads_h.size
@@ -217,26 +220,44 @@ def _optimize_launches(jobs, covered, cov: _Coverage, fc_field, an_field, last_a
     runs = {"forecast_run": forecast_run.reshape(n_days, n_leads), "analysis_run": analysis_run}
     grid = fly_grid(plan, fc_field, launch_s, runs["forecast_run"])
     beyond = launch_s + plan.slowest_flight_s() > last_analysis_s
-    results = []
-    for gaussians in _job_gaussians(jobs, covered):
-        arrays = optimize_days(
+    sets = _job_gaussians(jobs, covered)
+    passes = len(sets)  # with the day statistics, every launch is optimised twice
+    if passes == 1:
+        (gaussians,) = sets
+    else:
+        per_launch = [np.broadcast_to(g, (n_days, *g.shape[-2:])) for g in sets[0]]
+        gaussians = tuple(np.concatenate(pair) for pair in zip(per_launch, sets[1], strict=True))
+
+    def twice(a):
+        return a if passes == 1 or a is None else np.concatenate([a] * passes)
+
+    arrays = optimize_days(
+        plan,
+        fc_field,
+        an_field,
+        twice(launch_s),
+        forecast_run=twice(runs["forecast_run"]),
+        analysis_run=twice(runs["analysis_run"]),
+        fixed_f_opt=twice(fixed),
+        grid=tuple(twice(a) for a in grid),
+        gaussians=gaussians,
+    )
+    arrays.update(
+        explanations(
             plan,
-            fc_field,
-            an_field,
-            launch_s,
-            **runs,
-            fixed_f_opt=fixed,
-            grid=grid,
-            gaussians=gaussians,
+            gaussians,
+            arrays,
+            twice(fc_reason),
+            twice(an_reason),
+            twice(beyond),
+            twice(cov.inits_s),
         )
-        arrays.update(
-            explanations(plan, gaussians, arrays, fc_reason, an_reason, beyond, cov.inits_s)
-        )
-        arrays["run_init_s"] = cov.inits_s
-        results.append(arrays)
+    )
+    arrays["run_init_s"] = twice(cov.inits_s)
+    first = {name: a[:n_days] for name, a in arrays.items()}
     # the cross-validated set is decided per (day, lead) only: no per-altitude arrays kept
-    cv = _per_lead(results[1]) if len(results) > 1 else None
-    return results[0], cv
+    cv = _per_lead({name: a[n_days:] for name, a in arrays.items()}) if passes > 1 else None
+    return first, cv
 
 
 def explanations(plan: DayPlan, gaussians, arrays, fc_reason, an_reason, beyond, inits_s) -> dict:
