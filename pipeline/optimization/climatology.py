@@ -20,15 +20,15 @@ import dataclasses
 
 import numpy as np
 import pandas as pd
-from scipy.stats import norm
+from scipy.special import ndtri
 
 from pipeline.balloon.ascent import flight_duration_s
 from pipeline.coverage import analysis_availability
 from pipeline.io.readers import open_cached
 from pipeline.stats.zones import zone_outcome
 
-Z_95 = float(norm.ppf(0.975))
-"""Two-sided 95 % normal quantile of the Wilson interval."""
+Z_95 = float(ndtri(0.975))
+"""Two-sided 95 % normal quantile of the Wilson interval (scipy.stats.norm.ppf: ndtri)."""
 
 
 @dataclasses.dataclass(frozen=True)
