@@ -11,7 +11,6 @@ of a window, and calls :func:`pipeline.optimization.flights.optimize_days` once 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -72,8 +71,8 @@ class BlockJob(NamedTuple):
 
 
 class _Coverage(NamedTuple):
-    """What the data hold for the launches of one job: the flyable ones, their reasons and
-    forecast inits, and the others' reasons."""
+    """What the data hold for the launches of one job (or of a block's jobs, joined): the
+    flyable ones, their reasons and forecast inits, and the others' reasons."""
 
     days: np.ndarray
     """Launch datetimes with some forecast run (d,)."""
@@ -112,10 +111,6 @@ def _coverage(job: BlockJob, ana, fc) -> _Coverage:
     return _Coverage(days, ends, fc_reason, inits_s, an_reason, skipped)
 
 
-def _joined(parts: Sequence[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
-    return tuple(np.concatenate(column) for column in zip(*parts, strict=True))
-
-
 def optimize_block(jobs, *, analysis_paths, forecast_paths) -> list[BlockResult]:
     """:func:`optimize_days` for the launches of each :class:`BlockJob` of ``jobs`` (one dask
     task: the hours of a launch window over the same dates).
@@ -134,25 +129,25 @@ def optimize_block(jobs, *, analysis_paths, forecast_paths) -> list[BlockResult]
 
     ana, fc = open_cached("analysis", analysis_paths), open_cached("forecast", forecast_paths)
     covered = [_coverage(job, ana, fc) for job in jobs]
-    fc_requests = [c.forecast_requests() for c in covered]
-    an_requests = [(c.days[c.an_reason == ""], c.ends[c.an_reason == ""]) for c in covered]
-    fc_field = an_field = None
-    if any(r[0].size for r in fc_requests):
-        fc_field = ForecastField.from_dataset(fc, *_joined(fc_requests))
-    if any(r[0].size for r in an_requests):
-        an_field = AnalysisField.from_dataset(ana, *_joined(an_requests))
-    last_analysis_s = float(to_seconds(ana["time"].values).max())
-    merged = _Coverage(
+    if not any(c.days.size for c in covered):
+        return [BlockResult(c.days, {}, c.skipped) for c in covered]
+    merged = _Coverage(  # in job order: the order of the fields' runs
         days=np.concatenate([c.days for c in covered]),
         ends=np.concatenate([c.ends for c in covered]),
         fc_reason=np.concatenate([c.fc_reason for c in covered]),
         inits_s=np.concatenate([c.inits_s for c in covered]),
         an_reason=np.concatenate([c.an_reason for c in covered]),
-        skipped={d: why for c in covered for d, why in c.skipped.items()},
+        skipped={},
     )
+    fc_field = ForecastField.from_dataset(fc, *merged.forecast_requests())  # some run per day
+    an_ok = merged.an_reason == ""
+    an_field = (
+        AnalysisField.from_dataset(ana, merged.days[an_ok], merged.ends[an_ok])
+        if an_ok.any()
+        else None
+    )
+    last_analysis_s = float(to_seconds(ana["time"].values).max())
     sizes = np.cumsum([0, *(c.days.size for c in covered)])
-    if merged.days.size == 0:
-        return [BlockResult(c.days, {}, c.skipped) for c in covered]
     arrays, cv = _optimize_launches(jobs, covered, merged, fc_field, an_field, last_analysis_s)
     return [
         BlockResult(
