@@ -97,18 +97,35 @@ class _Coverage(NamedTuple):
         )
 
 
-def _coverage(job: BlockJob, ana, fc) -> _Coverage:
-    days = np.asarray(job.days, dtype="datetime64[ns]")
-    plan = job.plan
+def _coverage(jobs, ana, fc) -> list[_Coverage]:
+    """The coverage of each job's launches, checked for all the jobs at once (their plans
+    share the leads and the free-lift grid, hence the slowest flight)."""
+    plan = jobs[0].plan
+    days = np.concatenate([np.asarray(j.days, dtype="datetime64[ns]") for j in jobs])
     flight_s = plan.slowest_flight_s()
-    fc_reason, inits = forecast_availability(to_seconds(days), flight_s, fc, plan.leads_h)
-    some = (fc_reason == "").any(axis=1)
-    skipped = {d: fc_reason[i, 0] for i, d in enumerate(days) if not some[i]}
-    days, fc_reason = days[some], fc_reason[some]
-    inits_s = np.stack([inits[lead][some] for lead in plan.leads_h], axis=1)  # (d, L)
-    an_reason = analysis_availability(to_seconds(days), flight_s, ana)
+    launch_s = to_seconds(days)
+    fc_reason, inits = forecast_availability(launch_s, flight_s, fc, plan.leads_h)
+    inits_s = np.stack([inits[lead] for lead in plan.leads_h], axis=1)  # (n, L)
+    an_reason = analysis_availability(launch_s, flight_s, ana)
     ends = days + np.timedelta64(int(flight_s), "s")
-    return _Coverage(days, ends, fc_reason, inits_s, an_reason, skipped)
+    some = (fc_reason == "").any(axis=1)
+    out, first = [], 0
+    for job in jobs:
+        mine = slice(first, first + np.size(job.days))
+        first = mine.stop
+        keep = some[mine]
+        skipped = {days[i]: fc_reason[i, 0] for i in range(mine.start, mine.stop) if not some[i]}
+        out.append(
+            _Coverage(
+                days[mine][keep],
+                ends[mine][keep],
+                fc_reason[mine][keep],
+                inits_s[mine][keep],
+                an_reason[mine][keep],
+                skipped,
+            )
+        )
+    return out
 
 
 def optimize_block(jobs, *, analysis_paths, forecast_paths) -> list[BlockResult]:
@@ -128,7 +145,7 @@ def optimize_block(jobs, *, analysis_paths, forecast_paths) -> list[BlockResult]
     from pipeline.atmosphere.wind_field import AnalysisField, ForecastField
 
     ana, fc = open_cached("analysis", analysis_paths), open_cached("forecast", forecast_paths)
-    covered = [_coverage(job, ana, fc) for job in jobs]
+    covered = _coverage(jobs, ana, fc)
     if not any(c.days.size for c in covered):
         return [BlockResult(c.days, {}, c.skipped) for c in covered]
     merged = _Coverage(  # in job order: the order of the fields' runs
