@@ -71,11 +71,14 @@ class BlockJob(NamedTuple):
 
 
 class _Coverage(NamedTuple):
-    """What the data hold for the launches of one job (or of a block's jobs, joined): the
-    flyable ones, their reasons and forecast inits, and the others' reasons."""
+    """What the data hold for the launches of a block's jobs: the flyable ones (with some
+    forecast run), in job order (the order of the fields' runs), and why the others are
+    skipped."""
 
     days: np.ndarray
-    """Launch datetimes with some forecast run (d,)."""
+    """Launch datetimes (d,)."""
+    job: np.ndarray
+    """(d,) the index of each launch's job."""
     ends: np.ndarray
     """(d,) the end of each one's slowest flight (datetime64)."""
     fc_reason: np.ndarray
@@ -84,8 +87,8 @@ class _Coverage(NamedTuple):
     """(d, L) the init of each lead's run [s]."""
     an_reason: np.ndarray
     """(d,) "" or why the analyses do not cover the flight."""
-    skipped: dict
-    """{launch datetime: why} of the launches without any forecast run."""
+    skipped: list[dict]
+    """Per job, {launch datetime: why} of its launches without any forecast run."""
 
     def forecast_requests(self) -> tuple[np.ndarray, ...]:
         """(init, valid start, valid end) of each available (day, lead) run, datetime64."""
@@ -97,35 +100,25 @@ class _Coverage(NamedTuple):
         )
 
 
-def _coverage(jobs, ana, fc) -> list[_Coverage]:
-    """The coverage of each job's launches, checked for all the jobs at once (their plans
-    share the leads and the free-lift grid, hence the slowest flight)."""
+def _coverage(jobs, ana, fc) -> _Coverage:
+    """The coverage of the jobs' launches, checked for all of them at once (their plans share
+    the leads and the free-lift grid, hence the slowest flight)."""
     plan = jobs[0].plan
     days = np.concatenate([np.asarray(j.days, dtype="datetime64[ns]") for j in jobs])
+    job = np.repeat(np.arange(len(jobs)), [np.size(j.days) for j in jobs])
     flight_s = plan.slowest_flight_s()
     launch_s = to_seconds(days)
     fc_reason, inits = forecast_availability(launch_s, flight_s, fc, plan.leads_h)
     inits_s = np.stack([inits[lead] for lead in plan.leads_h], axis=1)  # (n, L)
     an_reason = analysis_availability(launch_s, flight_s, ana)
-    ends = days + np.timedelta64(int(flight_s), "s")
     some = (fc_reason == "").any(axis=1)
-    out, first = [], 0
-    for job in jobs:
-        mine = slice(first, first + np.size(job.days))
-        first = mine.stop
-        keep = some[mine]
-        skipped = {days[i]: fc_reason[i, 0] for i in range(mine.start, mine.stop) if not some[i]}
-        out.append(
-            _Coverage(
-                days[mine][keep],
-                ends[mine][keep],
-                fc_reason[mine][keep],
-                inits_s[mine][keep],
-                an_reason[mine][keep],
-                skipped,
-            )
-        )
-    return out
+    skipped: list[dict] = [{} for _ in jobs]
+    for i in np.flatnonzero(~some):
+        skipped[job[i]][days[i]] = fc_reason[i, 0]
+    ends = days + np.timedelta64(int(flight_s), "s")
+    return _Coverage(
+        days[some], job[some], ends[some], fc_reason[some], inits_s[some], an_reason[some], skipped
+    )
 
 
 def optimize_block(jobs, *, analysis_paths, forecast_paths) -> list[BlockResult]:
@@ -145,113 +138,101 @@ def optimize_block(jobs, *, analysis_paths, forecast_paths) -> list[BlockResult]
     from pipeline.atmosphere.wind_field import AnalysisField, ForecastField
 
     ana, fc = open_cached("analysis", analysis_paths), open_cached("forecast", forecast_paths)
-    covered = _coverage(jobs, ana, fc)
-    if not any(c.days.size for c in covered):
-        return [BlockResult(c.days, {}, c.skipped) for c in covered]
-    merged = _Coverage(  # in job order: the order of the fields' runs
-        days=np.concatenate([c.days for c in covered]),
-        ends=np.concatenate([c.ends for c in covered]),
-        fc_reason=np.concatenate([c.fc_reason for c in covered]),
-        inits_s=np.concatenate([c.inits_s for c in covered]),
-        an_reason=np.concatenate([c.an_reason for c in covered]),
-        skipped={},
-    )
-    fc_field = ForecastField.from_dataset(fc, *merged.forecast_requests())  # some run per day
-    an_ok = merged.an_reason == ""
+    cov = _coverage(jobs, ana, fc)
+    if not cov.days.size:
+        return [BlockResult(cov.days, {}, skipped) for skipped in cov.skipped]
+    fc_field = ForecastField.from_dataset(fc, *cov.forecast_requests())  # some run per day
+    an_ok = cov.an_reason == ""
     an_field = (
-        AnalysisField.from_dataset(ana, merged.days[an_ok], merged.ends[an_ok])
-        if an_ok.any()
-        else None
+        AnalysisField.from_dataset(ana, cov.days[an_ok], cov.ends[an_ok]) if an_ok.any() else None
     )
     last_analysis_s = float(to_seconds(ana["time"].values).max())
-    sizes = np.cumsum([0, *(c.days.size for c in covered)])
-    arrays, cv = _optimize_launches(jobs, covered, merged, fc_field, an_field, last_analysis_s)
-    return [
-        BlockResult(
-            c.days,
-            {k: a[lo:hi] for k, a in arrays.items()} if c.days.size else {},
-            c.skipped,
-            None if cv is None or not c.days.size else {k: a[lo:hi] for k, a in cv.items()},
+    arrays, cv = _optimize_launches(jobs, cov, fc_field, an_field, last_analysis_s)
+    bounds = np.searchsorted(cov.job, np.arange(len(jobs) + 1))  # cov.job is sorted
+    results = []
+    for j, skipped in enumerate(cov.skipped):
+        mine = slice(bounds[j], bounds[j + 1])
+        if mine.start == mine.stop:
+            results.append(BlockResult(cov.days[mine], {}, skipped))
+            continue
+        part = None if cv is None else {k: a[mine] for k, a in cv.items()}
+        results.append(
+            BlockResult(cov.days[mine], {k: a[mine] for k, a in arrays.items()}, skipped, part)
         )
-        for c, lo, hi in zip(covered, sizes[:-1], sizes[1:], strict=True)
-    ]
+    return results
 
 
-def _job_gaussians(jobs, covered) -> list[tuple[np.ndarray, ...]]:
-    """The statistics sets the launches are optimised with, each (mean_e, std_e, mean_n,
-    std_n): their job's, (L, A) for one job and per launch (D, L, A) for several; then,
-    when every launch's job has ``day_stats`` for its day, those, per launch (D, L, A)."""
-    owners = [(j, str(d)[:10]) for j, c in zip(jobs, covered, strict=True) for d in c.days]
+def _launch_gaussians(jobs, cov: _Coverage) -> tuple[tuple[np.ndarray, ...], int]:
+    """The statistics (mean_e, std_e, mean_n, std_n) the launches are optimised with and the
+    number of passes: their job's, (L, A) for one job and per launch (D, L, A) for several,
+    one pass; when every launch's job has ``day_stats`` for its day, two passes, per launch
+    (2 D, L, A): the job's, then the day's own."""
     if len(jobs) == 1:
-        sets = [jobs[0].plan.stats.gaussians()]
+        first = jobs[0].plan.stats.gaussians()
     else:
         of_job = [j.plan.stats.gaussians() for j in jobs]
-        index = np.repeat(np.arange(len(jobs)), [c.days.size for c in covered])
-        sets = [tuple(np.stack(g)[index] for g in zip(*of_job, strict=True))]
-    if all(j.day_stats and k in j.day_stats for j, k in owners):
-        per_day = [j.day_stats[k].gaussians() for j, k in owners]
-        sets.append(tuple(np.stack(g) for g in zip(*per_day, strict=True)))
-    return sets
+        first = tuple(np.stack(g)[cov.job] for g in zip(*of_job, strict=True))
+    owners = [(jobs[j], str(d)[:10]) for j, d in zip(cov.job, cov.days, strict=True)]
+    if not all(job.day_stats and key in job.day_stats for job, key in owners):
+        return first, 1
+    per_day = [job.day_stats[key].gaussians() for job, key in owners]
+    own = (np.stack(g) for g in zip(*per_day, strict=True))
+    shape = (cov.days.size, *first[0].shape[-2:])
+    return tuple(
+        np.concatenate([np.broadcast_to(a, shape), b]) for a, b in zip(first, own, strict=True)
+    ), 2
 
 
-def _optimize_launches(jobs, covered, cov: _Coverage, fc_field, an_field, last_analysis_s):
+def _optimize_launches(jobs, cov: _Coverage, fc_field, an_field, last_analysis_s):
     """:func:`optimize_days` of every launch of the jobs in one call (``cov``: their
-    coverage, joined in job order, as the fields' runs are), twice over when the day
-    statistics are there (in sample, then with each day's own: the refinements run on twice
-    the problems instead of twice): (arrays, cross-validated arrays or None), each
-    (D, L, ...)."""
+    coverage, in the order of the fields' runs), twice over when the day statistics are
+    there (in sample, then with each day's own: the refinements run on twice the problems
+    instead of twice): (arrays, cross-validated arrays or None), each (D, L, ...)."""
     plan, days = jobs[0].plan, cov.days
     fc_reason, an_reason = cov.fc_reason.copy(), cov.an_reason.copy()
     n_days, n_leads = days.size, plan.leads_h.size
     launch_s = to_seconds(days)
-    fc_ok = (fc_reason == "").ravel()
-    forecast_run = np.full(fc_ok.size, -1)
-    forecast_run[fc_ok] = np.arange(fc_ok.sum())
-    for k in np.flatnonzero(fc_ok):
-        if not fc_field.finite_run[forecast_run[k]]:
-            fc_reason.flat[k] = (
-                f"NaN in forecast {iso(cov.inits_s.flat[k])} "
-                f"({lead_source(plan.leads_h[k % n_leads])})"
-            )
-            forecast_run[k] = -1
+    forecast_run = np.full(n_days * n_leads, -1)
+    fc_ok = np.flatnonzero(fc_reason == "")  # flat (day, lead): the field's runs, in order
+    forecast_run[fc_ok] = np.arange(fc_ok.size)
+    for k in fc_ok[~fc_field.finite_run]:
+        fc_reason.flat[k] = (
+            f"NaN in forecast {iso(cov.inits_s.flat[k])} ({lead_source(plan.leads_h[k % n_leads])})"
+        )
+        forecast_run[k] = -1
     analysis_run = np.full(n_days, -1)
-    analysis_run[an_reason == ""] = np.arange(int((an_reason == "").sum()))
-    for i in np.flatnonzero(analysis_run >= 0):
-        if not an_field.finite_run[analysis_run[i]]:
-            an_reason[i], analysis_run[i] = "NaN in the analyses (actual)", -1
+    an_ok = np.flatnonzero(an_reason == "")
+    analysis_run[an_ok] = np.arange(an_ok.size)
+    if an_ok.size:
+        nan_days = an_ok[~an_field.finite_run]
+        an_reason[nan_days], analysis_run[nan_days] = "NaN in the analyses (actual)", -1
     fixed = None
     if any(j.issued_f_opt for j in jobs):
+        no_f = np.full(n_leads, np.nan)
         fixed = np.array(
             [
-                (j.issued_f_opt or {}).get(str(d)[:10], np.full(n_leads, np.nan))
-                for j, c in zip(jobs, covered, strict=True)
-                for d in c.days
+                (jobs[j].issued_f_opt or {}).get(str(d)[:10], no_f)
+                for j, d in zip(cov.job, days, strict=True)
             ],
             dtype=float,
         )
-    runs = {"forecast_run": forecast_run.reshape(n_days, n_leads), "analysis_run": analysis_run}
-    grid = fly_grid(plan, fc_field, launch_s, runs["forecast_run"])
+    forecast_run = forecast_run.reshape(n_days, n_leads)
+    grid = fly_grid(plan, fc_field, launch_s, forecast_run)
     beyond = launch_s + plan.slowest_flight_s() > last_analysis_s
-    sets = _job_gaussians(jobs, covered)
-    passes = len(sets)  # with the day statistics, every launch is optimised twice
-    if passes == 1:
-        (gaussians,) = sets
-    else:
-        per_launch = [np.broadcast_to(g, (n_days, *g.shape[-2:])) for g in sets[0]]
-        gaussians = tuple(np.concatenate(pair) for pair in zip(per_launch, sets[1], strict=True))
+    gaussians, passes = _launch_gaussians(jobs, cov)
 
-    def twice(a):
+    def repeated(a):
         return a if passes == 1 or a is None else np.concatenate([a] * passes)
 
     arrays = optimize_days(
         plan,
         fc_field,
         an_field,
-        twice(launch_s),
-        forecast_run=twice(runs["forecast_run"]),
-        analysis_run=twice(runs["analysis_run"]),
-        fixed_f_opt=twice(fixed),
-        grid=tuple(twice(a) for a in grid),
+        repeated(launch_s),
+        forecast_run=repeated(forecast_run),
+        analysis_run=repeated(analysis_run),
+        fixed_f_opt=repeated(fixed),
+        grid=tuple(repeated(a) for a in grid),
         gaussians=gaussians,
     )
     arrays.update(
@@ -259,13 +240,10 @@ def _optimize_launches(jobs, covered, cov: _Coverage, fc_field, an_field, last_a
             plan,
             gaussians,
             arrays,
-            twice(fc_reason),
-            twice(an_reason),
-            twice(beyond),
-            twice(cov.inits_s),
+            *(repeated(a) for a in (fc_reason, an_reason, beyond, cov.inits_s)),
         )
     )
-    arrays["run_init_s"] = twice(cov.inits_s)
+    arrays["run_init_s"] = repeated(cov.inits_s)
     first = {name: a[:n_days] for name, a in arrays.items()}
     # the cross-validated set is decided per (day, lead) only: no per-altitude arrays kept
     cv = _per_lead({name: a[n_days:] for name, a in arrays.items()}) if passes > 1 else None

@@ -256,8 +256,8 @@ def optimize_days(
     per_slice = max(GRID_VALUES_PER_SLICE // max(lat[0].size, 1), 1)  # days
 
     def p_hat_grid(d: slice) -> np.ndarray:
-        """P_hat on the grid for the days ``d``."""
-        me, se, mn, sn = (g[d] if g.ndim == 4 else g for g in per_free_lift)
+        """P_hat on the grid for the days ``d`` (the statistics given per day sliced too)."""
+        me, se, mn, sn = (g[d] if g.ndim == lat.ndim else g for g in per_free_lift)
         return p_hat(lat[d], lon[d], t_h_grid, me, se, mn, sn, *band)
 
     p_grid = np.concatenate(

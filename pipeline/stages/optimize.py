@@ -238,7 +238,9 @@ def _hour_jobs(cfg, leads, alt, camp_all, hist_all, old) -> list[_HourJob]:
         plan = make_plan(cfg, alt, leads, stats)
         camp, hist = hour_days(camp_all, hour), hour_days(hist_all, hour)
         folds = (
-            leave_one_winter_out(cfg, plan, hist, hour, history) if history and hist.size else None
+            leave_one_winter_out(cfg, plan, hist, hour, history)
+            if history is not None and hist.size
+            else None
         )
         sets = DaySets(
             plan,
