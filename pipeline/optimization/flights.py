@@ -263,16 +263,21 @@ def optimize_days(
     p_grid = np.concatenate(
         [p_hat_grid(slice(d, d + per_slice)) for d in range(0, n_days, per_slice)]
     )
-    day_i, lead_i = np.indices((n_days, n_leads))
+    lat_r, lon_r = (a.reshape(n_runs, *a.shape[2:]) for a in (lat, lon))  # (D L, F, b)
+    stats_r = [  # (D L, b): per lead, or per day and lead
+        np.broadcast_to(s, (n_days, n_leads, s.shape[-1])).reshape(n_runs, -1)
+        for s in (mean_e, std_e, mean_n, std_n)
+    ]
 
-    def p_hat_at(x: np.ndarray) -> np.ndarray:
-        """P_hat of every (day, lead) at free lifts x (D, L); trajectories linear in F_L."""
+    def p_hat_at(x: np.ndarray, runs: np.ndarray) -> np.ndarray:
+        """P_hat of the (day, lead) ``runs`` (flat indices) at free lifts x (k,); trajectories
+        linear in F_L between grid points."""
         j = np.clip(np.searchsorted(f, x, side="right") - 1, 0, f.size - 2)
-        w = ((x - f[j]) / (f[j + 1] - f[j]))[..., None]
-        lat_x = lat[day_i, lead_i, j] * (1.0 - w) + lat[day_i, lead_i, j + 1] * w
-        lon_x = lon[day_i, lead_i, j] * (1.0 - w) + lon[day_i, lead_i, j + 1] * w
-        t_h_x = plan.t_h_s(x)[..., band_of]
-        return p_hat(lat_x, lon_x, t_h_x, mean_e, std_e, mean_n, std_n, *band)
+        w = ((x - f[j]) / (f[j + 1] - f[j]))[:, None]
+        lat_x = lat_r[runs, j] * (1.0 - w) + lat_r[runs, j + 1] * w
+        lon_x = lon_r[runs, j] * (1.0 - w) + lon_r[runs, j + 1] * w
+        t_h_x = plan.t_h_s(x)[:, band_of]
+        return p_hat(lat_x, lon_x, t_h_x, *(s[runs] for s in stats_r), *band)
 
     f_opt, _, f_lo, f_hi = optimize_free_lift(
         f, p_grid, p_hat_at, plan.p0, plan.reference_free_lift

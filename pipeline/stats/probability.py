@@ -221,17 +221,18 @@ def minimize_bounded(func, lower, upper, xatol: float = 1e-5, maxfun: int = 500)
 
     A vectorised port of scipy's ``minimize_scalar(method="bounded")`` (fminbound): the same
     golden-section and parabolic steps and the same stopping rule, applied element-wise, so
-    every problem follows the iterates scipy would take on it alone. func maps an array x of
-    the problems' shape to the values there (every problem is evaluated at each iteration;
-    the finished ones keep their state). lower, upper: bounds, arrays of that shape.
-    Returns (x, func(x)) at the minimum, each of that shape.
+    every problem follows the iterates scipy would take on it alone. lower, upper: bounds,
+    arrays (n,) of the n problems; func(x, index) maps x (k,) of the problems ``index`` (k,)
+    (positions in 0..n-1) to the values there: each iteration evaluates the problems still
+    searching only, the finished ones keep their state.
+    Returns (x, func(x)) at the minimum, each (n,).
     """
-    a = np.array(lower, dtype=float)
+    a = np.array(lower, dtype=float).reshape(-1)
     b = np.broadcast_to(np.asarray(upper, dtype=float), a.shape).copy()
     xf = a + _GOLDEN_MEAN * (b - a)
     fulc, nfc = xf.copy(), xf.copy()
     rat, e = np.zeros_like(xf), np.zeros_like(xf)
-    fx = np.array(func(xf), dtype=float)
+    fx = np.array(func(xf, np.arange(xf.size)), dtype=float)
     ffulc, fnfc = fx.copy(), fx.copy()
     xm = 0.5 * (a + b)
     tol1 = _SQRT_EPS * np.abs(xf) + xatol / 3.0
@@ -260,7 +261,9 @@ def minimize_bounded(func, lower, upper, xatol: float = 1e-5, maxfun: int = 500)
         e_new = np.where(parabolic, rat, e_golden)
         rat_new = np.where(parabolic, rat_p, _GOLDEN_MEAN * e_golden)
         x = xf + (np.sign(rat_new) + (rat_new == 0)) * np.maximum(np.abs(rat_new), tol1)
-        fu = np.asarray(func(np.where(active, x, xf)), dtype=float)
+        fu = fx.copy()
+        searching = np.flatnonzero(active)
+        fu[searching] = func(x[searching], searching)
         better = fu <= fx
         a_new = np.where(better, np.where(x >= xf, xf, a), np.where(x < xf, x, a))
         b_new = np.where(better, np.where(x >= xf, b, xf), np.where(x < xf, b, x))
@@ -315,8 +318,9 @@ def optimize_free_lift(free_lift, p_hat_grid, p_hat_at, p0: float, fallback_free
     """f_opt, P_opt (Eq. 19) and f_bar_min, f_bar_max where P_hat = p0 (Eq. 23).
 
     free_lift: ascending grid (F,) [-]; p_hat_grid: P_hat on it (..., F) for every problem
-    (day, lead, ...); p_hat_at(x): P_hat of every problem at free lifts x of the leading
-    shape (...) inside the grid's range (used between grid points only).
+    (day, lead, ...); p_hat_at(x, problems): P_hat of the ``problems`` (k,) (flat indices
+    into the leading shape) at free lifts x (k,) inside the grid's range (used between grid
+    points only, and only for the problems still being refined).
     The grid maximum is refined by Brent's bounded method on the two neighbouring grid
     intervals (:func:`minimize_bounded`, xatol 1e-7: the iterates of scipy's
     ``minimize_scalar(method="bounded")``), kept only if it improves on the grid value; each
@@ -337,10 +341,15 @@ def optimize_free_lift(free_lift, p_hat_grid, p_hat_at, p0: float, fallback_free
     grid_p = np.take_along_axis(grid, j[..., None], axis=-1)[..., 0]
     found = grid_p > 0.0
     lower, upper = f[np.maximum(j - 1, 0)], f[np.minimum(j + 1, f.size - 1)]
-    x, neg_p = minimize_bounded(lambda x: -p_hat_at(x), lower, upper, xatol=1e-7)
-    refined = (upper > lower) & (-neg_p > grid_p)
-    f_opt = np.where(found, np.where(refined, x, f[j]), float(fallback_free_lift))
-    p_opt = np.where(found, np.where(refined, -neg_p, grid_p), np.where(no_data, np.nan, 0.0))
+    refine = np.flatnonzero(found & (upper > lower))  # the grid maximum's neighbourhood
+    x, neg_p = minimize_bounded(
+        lambda x, k: -p_hat_at(x, refine[k]), lower.flat[refine], upper.flat[refine], xatol=1e-7
+    )
+    better = np.zeros(grid_p.shape, dtype=bool)
+    better.flat[refine] = -neg_p > grid_p.flat[refine]
+    f_opt, p_opt = np.where(found, f[j], float(fallback_free_lift)), grid_p.copy()
+    f_opt[better], p_opt[better] = x[better.flat[refine]], -neg_p[better.flat[refine]]
+    p_opt = np.where(found, p_opt, np.where(no_data, np.nan, 0.0))
     ok = found & (p_opt >= p0)
     below = ~(grid >= p0)  # a free lift without data is not acceptable
     index = np.arange(f.size)
@@ -355,9 +364,10 @@ def optimize_free_lift(free_lift, p_hat_grid, p_hat_at, p0: float, fallback_free
         )
         inner = np.clip(r - side, 0, f.size - 1)
         x_in = np.where(inner == j, f_opt, f[inner])
-        todo = ok & has
-        root = bisect_crossing(
-            p_hat_at, np.where(todo, x_in, f_opt), np.where(todo, f[r], f_opt), p0
+        todo = np.flatnonzero(ok & has)
+        root = np.full(f_opt.shape, np.nan)
+        root.flat[todo] = bisect_crossing(
+            lambda x, todo=todo: p_hat_at(x, todo), x_in.flat[todo], f[r].flat[todo], p0
         )
         bound = f[-1] if side > 0 else f[0]
         crossings.append(np.where(ok, np.where(has, root, bound), np.nan))

@@ -182,7 +182,7 @@ def test_no_p0_interval_when_p_opt_below_p0():
 def test_optimize_free_lift_on_a_known_curve():
     f = np.linspace(0.0, 1.0, 11)
 
-    def curve(x):  # peak 0.8 at 0.43; equals 0.4 at 0.43 -+ 0.2
+    def curve(x, problems=None):  # peak 0.8 at 0.43; equals 0.4 at 0.43 -+ 0.2
         return 0.8 * np.exp(-0.5 * ((x - 0.43) / 0.2) ** 2 * 2 * np.log(2))
 
     grid = curve(f)[None, :]
@@ -193,7 +193,7 @@ def test_optimize_free_lift_on_a_known_curve():
     # P_hat >= p0 up to the grid's end: the structural bound; all-zero: the fallback
     _, _, lo2, hi2 = optimize_free_lift(f, grid, curve, 0.002, 0.5)
     assert hi2[0] == 1.0 and lo2[0] == 0.0
-    f3, p3, lo3, _ = optimize_free_lift(f, np.zeros((1, 11)), np.zeros_like, 0.4, 0.5)
+    f3, p3, lo3, _ = optimize_free_lift(f, np.zeros((1, 11)), lambda x, k: np.zeros_like(x), 0.4, 0.5)
     assert f3[0] == 0.5 and p3[0] == 0.0 and np.isnan(lo3[0])
 
 

@@ -144,7 +144,9 @@ def test_vectorised_bounded_brent_follows_scipy_iterates():
     n = 300
     centre, width, kink = rng.uniform(-1, 2, n), rng.uniform(0.05, 2, n), rng.uniform(0, 1, n)
     lower, upper = rng.uniform(-0.5, 0.2, n), rng.uniform(0.3, 1.5, n)
-    x, fx = minimize_bounded(lambda x: _bumpy(x, centre, width, kink), lower, upper, xatol=1e-7)
+    x, fx = minimize_bounded(
+        lambda x, k: _bumpy(x, centre[k], width[k], kink[k]), lower, upper, xatol=1e-7
+    )
     for i in range(n):
         ref = minimize_scalar(
             lambda s, i=i: float(_bumpy(s, centre[i], width[i], kink[i])),
