@@ -193,7 +193,9 @@ def test_optimize_free_lift_on_a_known_curve():
     # P_hat >= p0 up to the grid's end: the structural bound; all-zero: the fallback
     _, _, lo2, hi2 = optimize_free_lift(f, grid, curve, 0.002, 0.5)
     assert hi2[0] == 1.0 and lo2[0] == 0.0
-    f3, p3, lo3, _ = optimize_free_lift(f, np.zeros((1, 11)), lambda x, k: np.zeros_like(x), 0.4, 0.5)
+    f3, p3, lo3, _ = optimize_free_lift(
+        f, np.zeros((1, 11)), lambda x, k: np.zeros_like(x), 0.4, 0.5
+    )
     assert f3[0] == 0.5 and p3[0] == 0.0 and np.isnan(lo3[0])
 
 
