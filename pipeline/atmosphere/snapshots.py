@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
+from concurrent.futures import Future
 
 import numpy as np
 
@@ -28,29 +29,51 @@ CACHE_BYTES = 96 * 2**20
 
 
 class _ChunkCache:
-    """Decoded chunks by (dask name, first, stop), least recently used dropped first."""
+    """Decoded chunks by (dask name, first, stop), least recently used dropped first.
+
+    A chunk is decoded by the first thread that asks for it, outside the lock: the others
+    take cached chunks or decode other ones meanwhile, and one asking for the same chunk
+    waits for that decoding (the netCDF library still reads one file at a time, under
+    xarray's lock, but the rest of a decoding and the flights run beside it)."""
 
     def __init__(self, max_bytes: int):
         self.max_bytes = max_bytes
         self._chunks: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        self._decoding: dict[tuple, Future] = {}
         self._bytes = 0
         self._lock = threading.Lock()
 
     def get(self, key: tuple, compute) -> np.ndarray:
-        """The chunk ``key``, from ``compute()`` the first time (one thread at a time: the
-        netCDF library reads one file at a time anyway)."""
+        """The chunk ``key``, from ``compute()`` the first time."""
         with self._lock:
             hit = self._chunks.get(key)
             if hit is not None:
                 self._chunks.move_to_end(key)
                 return hit
+            pending = self._decoding.get(key)
+            if pending is None:
+                pending = self._decoding[key] = Future()
+                mine = True
+            else:
+                mine = False
+        if not mine:
+            return pending.result()
+        try:
             values = compute()
+        except BaseException as err:
+            with self._lock:
+                del self._decoding[key]
+            pending.set_exception(err)
+            raise
+        with self._lock:
+            del self._decoding[key]
             self._chunks[key] = values
             self._bytes += values.nbytes
             while self._bytes > self.max_bytes and len(self._chunks) > 1:
                 _, old = self._chunks.popitem(last=False)
                 self._bytes -= old.nbytes
-            return values
+        pending.set_result(values)
+        return values
 
 
 _CACHE = _ChunkCache(CACHE_BYTES)
@@ -63,6 +86,7 @@ class _BlockGraphs:
     def __init__(self, keep: int):
         self.keep = keep
         self._graphs: OrderedDict[str, tuple[dict, str]] = OrderedDict()
+        self._lock = threading.Lock()
 
     def block(self, array, index: tuple[int, ...]) -> np.ndarray:
         """Block ``index`` of the dask array ``array`` (its position in ``array.blocks``)."""
@@ -70,14 +94,17 @@ class _BlockGraphs:
         from dask.local import get_sync
         from dask.optimization import cull
 
-        entry = self._graphs.get(array.name)
-        if entry is None:
+        with self._lock:
+            entry = self._graphs.get(array.name)
+            if entry is not None:
+                self._graphs.move_to_end(array.name)
+        if entry is None:  # two threads may both optimise it: the same graph
             (optimised,) = dask.optimize(array)
             entry = (dict(optimised.__dask_graph__()), optimised.name)
-            self._graphs[array.name] = entry
-            while len(self._graphs) > self.keep:
-                self._graphs.popitem(last=False)
-        self._graphs.move_to_end(array.name)
+            with self._lock:
+                self._graphs[array.name] = entry
+                while len(self._graphs) > self.keep:
+                    self._graphs.popitem(last=False)
         graph, name = entry
         key: tuple[str | int, ...] = (name, *index)
         return get_sync(cull(graph, [key])[0], key)
