@@ -2,6 +2,7 @@
 
 import dask.array as da
 import numpy as np
+import pytest
 import xarray as xr
 
 from pipeline.atmosphere.snapshots import load_snapshots
@@ -58,3 +59,44 @@ def test_chunks_along_another_dim_read_by_slices():
     picks = np.array([9, 2, 17])
     got = load_snapshots(ds, DIMS, time=picks)
     np.testing.assert_array_equal(got["zg"], ds["zg"].values[picks].astype(np.float32))
+
+
+def test_a_chunk_is_decoded_once_while_other_threads_go_on():
+    """Two threads asking for one chunk decode it once; a third, asking for another chunk,
+    is not held up by that decoding; a failed decoding is not cached."""
+    import threading
+
+    from pipeline.atmosphere.snapshots import _ChunkCache
+
+    cache, started, release = _ChunkCache(2**20), threading.Event(), threading.Event()
+    calls: list[str] = []
+
+    def slow():
+        calls.append("slow")
+        started.set()
+        assert release.wait(10)
+        return np.ones(3, np.float32)
+
+    got: dict = {}
+    first = threading.Thread(target=lambda: got.setdefault("a", cache.get(("k", 1), slow)))
+    first.start()
+    assert started.wait(10)
+    second = threading.Thread(target=lambda: got.setdefault("b", cache.get(("k", 1), slow)))
+    other = threading.Thread(
+        target=lambda: got.setdefault("c", cache.get(("k", 2), lambda: np.zeros(2, np.float32)))
+    )
+    second.start()
+    other.start()
+    other.join(10)
+    assert not other.is_alive() and "a" not in got  # done while chunk 1 is still decoding
+    release.set()
+    first.join(10)
+    second.join(10)
+    assert calls == ["slow"] and got["a"] is got["b"]
+
+    def broken():
+        raise OSError("truncated")
+
+    for _ in range(2):  # not cached: the second request decodes again and fails again
+        with pytest.raises(OSError, match="truncated"):
+            cache.get(("k", 3), broken)
