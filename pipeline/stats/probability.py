@@ -27,9 +27,9 @@ the zone is counted. Longitudes are compared modulo 360 (zones across the date l
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import ndtr
 
 from pipeline.constants import R_EARTH_M
+from pipeline.stats.p_good_kernel import p_good_values
 from pipeline.stats.velocity import east_radius_m
 
 _DEG = np.pi / 180.0
@@ -63,42 +63,6 @@ def _lon_offsets_deg(lon_deg: np.ndarray, bounds: np.ndarray) -> tuple[np.ndarra
     return d - half, d + half
 
 
-def velocity_error_bounds(lat_deg, lon_deg, t_h_s, zones) -> tuple[np.ndarray, ...]:
-    """Velocity-error bounds of each rectangle, Eq. 14 scaled by Eq. 1.
-
-    lat_deg, lon_deg: predicted position (...) [deg]; t_h_s: time since launch (...) [s];
-    zones: see :func:`zone_bounds`. Returns (dv_east_min, dv_east_max, dv_north_min,
-    dv_north_max), each (..., n_zones) [m s-1]; NaN where t_h <= 0 or the position is NaN.
-    """
-    bounds = zone_bounds(zones)
-    lat = np.asarray(lat_deg, dtype=float)
-    lon = np.asarray(lon_deg, dtype=float)
-    t_h = np.asarray(t_h_s, dtype=float)
-    lat, lon, t_h = np.broadcast_arrays(lat, lon, t_h)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        inv_t = np.where(t_h > 0, 1.0 / t_h, np.nan)[..., None]
-        r_e = east_radius_m(lat)[..., None]
-        dlon_min, dlon_max = _lon_offsets_deg(lon, bounds)
-        dv_east_min = r_e * dlon_min * _DEG * inv_t
-        dv_east_max = r_e * dlon_max * _DEG * inv_t
-        dv_north_min = R_EARTH_M * (bounds[:, 0] - lat[..., None]) * _DEG * inv_t
-        dv_north_max = R_EARTH_M * (bounds[:, 1] - lat[..., None]) * _DEG * inv_t
-    return dv_east_min, dv_east_max, dv_north_min, dv_north_max
-
-
-def _gaussian_interval(lo, hi, mean, std) -> np.ndarray:
-    """Pr{lo <= e <= hi} for e ~ N(mean, std^2), Eq. 15; std = 0 is a point mass at mean."""
-    mean = np.asarray(mean, dtype=float)[..., None]
-    std = np.asarray(std, dtype=float)[..., None]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        spread = ndtr((hi - mean) / std) - ndtr((lo - mean) / std)
-    if np.all(std > 0):  # no point mass and no NaN statistics: the spread is the answer
-        return spread
-    point = ((lo <= mean) & (mean <= hi)).astype(float)
-    point = np.where(np.isnan(lo) | np.isnan(hi) | np.isnan(mean), np.nan, point)
-    return np.where(std > 0, spread, np.where(std == 0, point, np.nan))
-
-
 def p_good(
     lat_deg, lon_deg, t_h_s, mean_east, std_east, mean_north, std_north, zones
 ) -> np.ndarray:
@@ -107,18 +71,15 @@ def p_good(
     lat_deg, lon_deg: predicted position (..., n_alt) [deg]; t_h_s: time since launch
     [s]; mean_*, std_*: fitted velocity-error Gaussians of the lead (actual minus predicted)
     [m s-1]; all broadcast together. zones: see :func:`zone_bounds`. Returns (..., n_alt)
-    in [0, 1], NaN where the trajectory or the statistics are missing.
+    in [0, 1], NaN where the trajectory or the statistics are missing. The bounds of Eq. 14
+    (NaN where t_h <= 0) and the intervals of Eq. 15 (std 0: a point mass at the mean) are
+    evaluated value by value in :mod:`pipeline.stats.p_good_kernel`.
     """
-    lat, lon, t_h, me, se, mn, sn = np.broadcast_arrays(
-        *(
-            np.asarray(a, dtype=float)
-            for a in (lat_deg, lon_deg, t_h_s, mean_east, std_east, mean_north, std_north)
-        )
+    lat, lon, t_h, me, se, mn, sn = (
+        np.asarray(a, dtype=float)
+        for a in (lat_deg, lon_deg, t_h_s, mean_east, std_east, mean_north, std_north)
     )
-    de_lo, de_hi, dn_lo, dn_hi = velocity_error_bounds(lat, lon, t_h, zones)
-    p_east = _gaussian_interval(de_lo, de_hi, me, se)
-    p_north = _gaussian_interval(dn_lo, dn_hi, mn, sn)
-    return np.clip((p_east * p_north).sum(axis=-1), 0.0, 1.0)
+    return p_good_values(lat, lon, t_h, east_radius_m(lat), me, se, mn, sn, zone_bounds(zones))
 
 
 def band_altitudes(altitude_m, h1_m: float, h2_m: float) -> tuple[np.ndarray, ...]:

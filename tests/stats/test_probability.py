@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.special import ndtr
 from scipy.stats import norm
 
 from pipeline.constants import R_EARTH_M
@@ -13,21 +14,61 @@ from pipeline.stats.probability import (
     p_good_monte_carlo,
     p_hat,
     p_hat_monte_carlo,
-    velocity_error_bounds,
 )
 
 ONE = np.array([[39.6, 40.4, 10.6, 11.6]])
 TWO = np.array([[39.6, 40.0, 10.6, 11.2], [40.0, 40.5, 11.2, 11.8]])  # touching, not overlapping
 
 
-def test_bounds_scale_eq14_by_eq1():
-    t_h = 4000.0
-    lo_e, hi_e, lo_n, hi_n = velocity_error_bounds(40.0, 11.0, t_h, ONE)
-    r_e = R_EARTH_M * np.cos(np.deg2rad(40.0))
-    assert lo_e[0] == pytest.approx(r_e * np.deg2rad(-0.4) / t_h)
-    assert hi_e[0] == pytest.approx(r_e * np.deg2rad(0.6) / t_h)
-    assert lo_n[0] == pytest.approx(R_EARTH_M * np.deg2rad(-0.4) / t_h)
-    assert hi_n[0] == pytest.approx(R_EARTH_M * np.deg2rad(0.4) / t_h)
+def numpy_p_good(lat, lon, t_h, me, se, mn, sn, zones):
+    """Eqs. 14-16 with numpy and scipy, array by array: the reference of the kernel."""
+    lat, lon, t_h, me, se, mn, sn = np.broadcast_arrays(lat, lon, t_h, me, se, mn, sn)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inv_t = np.where(t_h > 0, 1.0 / t_h, np.nan)[..., None]
+        r_e = (R_EARTH_M * np.cos(np.deg2rad(lat)))[..., None]
+        centre, half = 0.5 * (zones[:, 2] + zones[:, 3]), 0.5 * (zones[:, 3] - zones[:, 2])
+        d = (centre - lon[..., None] + 180.0) % 360.0 - 180.0
+        deg = np.pi / 180.0
+        east = (r_e * (d - half) * deg * inv_t, r_e * (d + half) * deg * inv_t)
+        north = tuple(R_EARTH_M * (zones[:, k] - lat[..., None]) * deg * inv_t for k in (0, 1))
+
+        def interval(lo, hi, mean, std):
+            mean, std = mean[..., None], std[..., None]
+            spread = ndtr((hi - mean) / std) - ndtr((lo - mean) / std)
+            point = np.where(
+                np.isnan(lo) | np.isnan(hi) | np.isnan(mean), np.nan, (lo <= mean) & (mean <= hi)
+            )
+            return np.where(std > 0, spread, np.where(std == 0, point, np.nan))
+
+        p = interval(*east, me, se) * interval(*north, mn, sn)
+    total = p[..., 0]
+    for z in range(1, p.shape[-1]):
+        total = total + p[..., z]
+    return np.clip(total, 0.0, 1.0)
+
+
+@pytest.mark.parametrize("n_zones", [1, 2, 3, 5])
+def test_compiled_p_good_is_the_numpy_formula_to_the_bit(n_zones):
+    """The kernel's values equal Eqs. 14-16 evaluated with numpy and scipy exactly: positions
+    across the date line, t_h <= 0, NaN positions and statistics, std 0 (a point mass)."""
+    rng = np.random.default_rng(n_zones)
+    shape = (40, 6, 25)
+    lat = rng.uniform(39.0, 41.5, shape)
+    lon = rng.uniform(9.0, 13.0, shape) + 360.0 * rng.integers(-1, 2, shape)  # wrapped
+    lat[rng.random(shape) < 0.03] = np.nan
+    t_h = rng.uniform(-200.0, 8000.0, shape)
+    me, mn = rng.normal(0.0, 2.0, shape[1:]), rng.normal(0.0, 2.0, shape[1:])
+    se, sn = rng.uniform(0.0, 8.0, shape[1:]), rng.uniform(0.0, 8.0, shape[1:])
+    se[se < 0.8], sn[rng.random(sn.shape) < 0.05] = 0.0, np.nan
+    lat_min, lon_min = rng.uniform(39.0, 41.0, n_zones), rng.uniform(9.0, 12.0, n_zones)
+    zones = np.stack(
+        [lat_min, lat_min + rng.uniform(0.05, 1.0, n_zones), lon_min, lon_min + 0.4], axis=-1
+    )
+    got = p_good(lat, lon, t_h, me, se, mn, sn, zones)
+    want = numpy_p_good(lat, lon, t_h, me, se, mn, sn, zones)
+    np.testing.assert_array_equal(got, want)  # NaN where NaN, every other value to the bit
+    assert 0.05 < np.isnan(want).mean() < 0.5  # cases of every kind
+    assert ((want > 0.01) & (want < 1.0)).mean() > 0.1 and (want == 0.0).any()
 
 
 def test_p_good_by_hand_with_means():
