@@ -277,7 +277,8 @@ def optimize_days(
         lat_x = lat_r[runs, j] * (1.0 - w) + lat_r[runs, j + 1] * w
         lon_x = lon_r[runs, j] * (1.0 - w) + lon_r[runs, j + 1] * w
         t_h_x = plan.t_h_s(x)[:, band_of]
-        return p_hat(lat_x, lon_x, t_h_x, *(s[runs] for s in stats_r), *band)
+        me, se, mn, sn = (s[runs] for s in stats_r)
+        return p_hat(lat_x, lon_x, t_h_x, me, se, mn, sn, *band)
 
     f_opt, _, f_lo, f_hi = optimize_free_lift(
         f, p_grid, p_hat_at, plan.p0, plan.reference_free_lift
