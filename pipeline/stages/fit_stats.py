@@ -60,31 +60,75 @@ def _var(data, dims, units, long_name, **attrs):
     return xr.Variable(dims, data, attrs={"units": units, "long_name": long_name, **attrs})
 
 
-def error_stats_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Dataset:
-    """The error_stats.nc dataset: raw errors, fits on history days, tests, coverage."""
-    fit_e, fit_n = fit_gaussian(e_east[hist]), fit_gaussian(e_north[hist])
-    test_e = normality_tests(e_east[hist], fit=fit_e)
-    test_n = normality_tests(e_north[hist], fit=fit_n)
-    cv = [
+def cross_validated_coverage(e_east, e_north, hist) -> list:
+    """Out-of-sample coverage of the ellipses centred on the prediction and bias-corrected
+    (:data:`pipeline.stats.error_stats.CENTRES`), k-fold over the history days ``hist``."""
+    return [
         coverage_cross_validated(e_east[hist], e_north[hist], bias_corrected=b)
         for b in (False, True)
     ]
-    camp = np.isin(db.day, campaign_days(cfg)) & ~hist
-    cov_camp = coverage_counts(
-        e_east[camp], e_north[camp], fit_e, fit_n, bias_corrected=cfg.stats.centre == BIAS_CORRECTED
-    )
 
-    dsa, sa, sal = (
-        ("day", "source", "altitude"),
-        ("source", "altitude"),
-        ("source", "altitude", "level"),
-    )
-    ms = "m s-1"
+
+def errors_dataset(db: TrajectoryDB, e_east, e_north, hist) -> xr.Dataset:
+    """The per-day errors of error_stats.nc (day, source, altitude), with ``is_history``."""
+    dsa, ms = ("day", "source", "altitude"), "m s-1"
     data = {
         "e_east": _var(e_east, dsa, ms, "eastward velocity error, actual minus predicted (Eq. 1)"),
         "e_north": _var(
             e_north, dsa, ms, "northward velocity error, actual minus predicted (Eq. 1)"
         ),
+    }
+    coords = {
+        "day": ("day", db.day, {"long_name": "launch time (UTC)"}),
+        "source": (
+            "source",
+            np.array(db.predicted, dtype=object),
+            {"long_name": "prediction source"},
+        ),
+        "altitude": (
+            "altitude",
+            db.altitude_m,
+            {"units": "m", "standard_name": "altitude", "positive": "up"},
+        ),
+        "is_history": ("day", hist, {"long_name": "day used to fit the statistics"}),
+    }
+    return xr.Dataset(data, coords=coords)
+
+
+def dataset_attrs(cfg, db: TrajectoryDB, hist, cv: list) -> dict:
+    """The attributes of error_stats.nc: provenance and the ellipse centre in use, from the
+    coverage ``cv`` of :func:`cross_validated_coverage`."""
+    return product_attrs(
+        cfg,
+        title="Velocity-error statistics of balloon trajectory predictions"
+        + synthetic_label(db.synthetic),
+        history="balloon-pipeline fit-stats",
+        source=f"{db.path.name}; Morani et al. (2009) Eqs. 1, 12",
+        synthetic=int(db.synthetic),
+        site=cfg.site.name,
+        R_e_latitude="latitude of the predicted trajectory at each altitude",
+        t_h="time at which the predicted trajectory reaches the altitude",
+        history_days=int(hist.sum()),
+        calibration=f"k-fold by {CALIBRATION_FOLDS} contiguous blocks of history days",
+        normality_pvalues="lilliefors_p_* (Dallal-Wilkinson), anderson_p_* (D'Agostino-Stephens)",
+        **centre_attrs(cfg, db, np.stack([c.fraction for c in cv]), cv[0].tested),
+    )
+
+
+def error_stats_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Dataset:
+    """The error_stats.nc dataset: raw errors, fits on history days, tests, coverage."""
+    fit_e, fit_n = fit_gaussian(e_east[hist]), fit_gaussian(e_north[hist])
+    test_e = normality_tests(e_east[hist], fit=fit_e)
+    test_n = normality_tests(e_north[hist], fit=fit_n)
+    cv = cross_validated_coverage(e_east, e_north, hist)
+    camp = np.isin(db.day, campaign_days(cfg)) & ~hist
+    cov_camp = coverage_counts(
+        e_east[camp], e_north[camp], fit_e, fit_n, bias_corrected=cfg.stats.centre == BIAS_CORRECTED
+    )
+
+    sa, sal = ("source", "altitude"), ("source", "altitude", "level")
+    ms = "m s-1"
+    data = {
         "mean_east": _var(fit_e.mean, sa, ms, "mean of e_east over history days"),
         "std_east": _var(
             fit_e.std, sa, ms, "standard deviation (ddof=1) of e_east over history days"
@@ -148,17 +192,6 @@ def error_stats_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Data
         cov_camp.tested.astype(np.int32), sa, "1", "campaign days tested for coverage"
     )
     coords = {
-        "day": ("day", db.day, {"long_name": "launch time (UTC)"}),
-        "source": (
-            "source",
-            np.array(db.predicted, dtype=object),
-            {"long_name": "prediction source"},
-        ),
-        "altitude": (
-            "altitude",
-            db.altitude_m,
-            {"units": "m", "standard_name": "altitude", "positive": "up"},
-        ),
         "level": (
             "level",
             np.array(CALIBRATION_LEVELS),
@@ -174,24 +207,13 @@ def error_stats_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Data
             np.array(CENTRES, dtype=object),
             {"long_name": "ellipse centre: the prediction (paper) or prediction + mean error"},
         ),
-        "is_history": ("day", hist, {"long_name": "day used to fit the statistics"}),
     }
-    attrs = product_attrs(
-        cfg,
-        title="Velocity-error statistics of balloon trajectory predictions"
-        + synthetic_label(db.synthetic),
-        history="balloon-pipeline fit-stats",
-        source=f"{db.path.name}; Morani et al. (2009) Eqs. 1, 12",
-        synthetic=int(db.synthetic),
-        site=cfg.site.name,
-        R_e_latitude="latitude of the predicted trajectory at each altitude",
-        t_h="time at which the predicted trajectory reaches the altitude",
-        history_days=int(hist.sum()),
-        calibration=f"k-fold by {CALIBRATION_FOLDS} contiguous blocks of history days",
-        normality_pvalues="lilliefors_p_* (Dallal-Wilkinson), anderson_p_* (D'Agostino-Stephens)",
-        **centre_attrs(cfg, db, np.stack([c.fraction for c in cv]), cv[0].tested),
+    return (
+        errors_dataset(db, e_east, e_north, hist)
+        .assign(data)
+        .assign_coords(coords)
+        .assign_attrs(dataset_attrs(cfg, db, hist, cv))
     )
-    return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
 def centre_attrs(cfg, db: TrajectoryDB, fraction, tested) -> dict:
@@ -304,7 +326,6 @@ def per_hour_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Dataset
     """error_stats.nc of a launch window: the per-day errors of every launch, and every
     statistic fitted per launch hour on that hour's history days (dim launch_hour_utc); the
     attributes (centre) from all hours pooled."""
-    pooled = error_stats_dataset(cfg, db, e_east, e_north, hist)
     hour = launch_hour(db.day)
     per_hour = []
     for h in cfg.schedule.window_hours:
@@ -316,9 +337,8 @@ def per_hour_dataset(cfg, db: TrajectoryDB, e_east, e_north, hist) -> xr.Dataset
     hourly = hourly.assign_coords(
         launch_hour_utc=("launch_hour_utc", np.array(cfg.schedule.window_hours), {"units": "h"})
     )
-    return xr.merge([pooled[["e_east", "e_north", "is_history"]], hourly]).assign_attrs(
-        pooled.attrs
-    )
+    pooled = dataset_attrs(cfg, db, hist, cross_validated_coverage(e_east, e_north, hist))
+    return xr.merge([errors_dataset(db, e_east, e_north, hist), hourly]).assign_attrs(pooled)
 
 
 def run(cfg, rep, **options) -> list[Path]:
