@@ -145,7 +145,13 @@ class _PressureLevelField:
             return np.ascontiguousarray(np.moveaxis(a, 1, -1).reshape(-1, a.shape[1]))
 
         h_col = columns(height)
-        finite_h = np.where(np.isfinite(h_col), h_col, np.nan)
+        finite_h = (
+            h_col if np.isfinite(h_col).all() else np.where(np.isfinite(h_col), h_col, np.nan)
+        )
+        huv = np.empty((*h_col.shape, 3), np.float32)  # (column, level, 3), filled in place
+        huv[..., 0] = h_col
+        for k, a in ((1, u), (2, v)):
+            huv.reshape(*np.moveaxis(a, 1, -1).shape, 3)[..., k] = np.moveaxis(a, 1, -1)
         t0 = float(self.times_s.min())
         t_off = float(self.times_s.max() - t0) + 1.0
         self._kernel_arrays = tuple(
@@ -167,7 +173,7 @@ class _PressureLevelField:
                 np.nanmin(finite_h, axis=0).astype(np.float64),
                 np.nanmax(finite_h, axis=0).astype(np.float64),
                 h_col,
-                np.stack([h_col, columns(u), columns(v)], axis=-1).astype(np.float32, copy=False),
+                huv,
                 columns(temp).astype(np.float32, copy=False),
                 np.log(self.level_pa),
             )
