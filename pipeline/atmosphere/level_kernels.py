@@ -83,9 +83,7 @@ def _point(f, t_s, z, k_sure, k_some, lat, lon, r, full, hint):
     ta, tb = times[r, s0], times[r, s1]
     wt = (tq - ta) / (tb - ta) if tb > ta else 0.0
     yi, wy, in_y = _axis(lat_ax, lat)
-    east = lon - lon_ax[0]  # east of the grid's first longitude, in [0, 360)
-    east = east if 0.0 <= east < 360.0 else np.mod(east, 360.0)
-    xi, wx, in_x = _axis(lon_ax, lon_ax[0] + east)
+    xi, wx, in_x = _axis(lon_ax, lon_ax[0] + np.mod(lon - lon_ax[0], 360.0))
     inside = inside and in_y and in_x
     base = (snapshot[r, s0] * ny + yi) * nx + xi
     step = (snapshot[r, s1] - snapshot[r, s0]) * (ny * nx)
