@@ -23,9 +23,11 @@ import numpy as np
 from pipeline.errors import DataError
 
 VARIABLES = ("u", "v", "t", "zg")
-CACHE_BYTES = 96 * 2**20
-"""Decoded chunks kept per process [bytes] (float32; a stored chunk of 8 MiB holds about
-16 MiB of them): the chunks of the blocks in flight, with room for their neighbours."""
+CACHE_BYTES = 64 * 2**20
+"""Decoded chunks kept per process [bytes] (float32): the chunks of the blocks in flight,
+with room for their neighbours. On the
+24-hour window and on 18 winters, 64 MiB decodes as many chunks as 96 MiB (about the data
+once) and keeps optimize's peak 60 MB lower; 48 MiB has build-db decode half as many again."""
 
 
 class _ChunkCache:
