@@ -26,8 +26,9 @@ VARIABLES = ("u", "v", "t", "zg")
 CACHE_BYTES = 64 * 2**20
 """Decoded chunks kept per process [bytes] (float32): the chunks of the blocks in flight,
 with room for their neighbours. On the
-24-hour window and on 18 winters, 64 MiB decodes as many chunks as 96 MiB (about the data
-once) and keeps optimize's peak 60 MB lower; 48 MiB has build-db decode half as many again."""
+24-hour window and on 18 winters, 64 MiB decodes as many chunks as 96 MiB did (about the
+data once) and holds less: optimize's peak was 0.86 GB in 4 runs of 7 and 0.92-0.93 in the
+others, 0.87-0.93 GB at 96 MiB; at 48 MiB build-db decodes half as many chunks again."""
 
 
 class _ChunkCache:
