@@ -36,10 +36,14 @@ from pipeline.io.recognise import (
 )
 from pipeline.io.soundings.detect import KINDS as SOUNDING_KINDS
 
-CHUNK_BYTES = 2 * 2**20
-"""Target size of one dask chunk along the time (init) axis, as stored [bytes]: a few days
-of a month's file, so that the decoded-chunk cache of :mod:`pipeline.atmosphere.snapshots`
-holds what the blocks in flight need (a packed int16 chunk decodes to twice its size)."""
+CHUNK_BYTES = 4 * 2**20
+"""Target size of one dask chunk along the time (init) axis, in the dtype xarray decodes to
+(float64 for packed int16) [bytes]: three forecast runs or a few weeks of analyses of the
+default world, so that the decoded-chunk cache of :mod:`pipeline.atmosphere.snapshots`
+holds what the blocks in flight need. Each chunk costs about 1 ms of Python (xarray, dask)
+besides its decoding: on the 24-hour window, 4 MiB decodes 963 chunks where 2 MiB decoded
+2384 (the same data), build-db 13.3 -> 11.6 s, optimize 34.5-35.2 -> 32.5-33.0 s; 8 MiB
+chunks overflow the cache (twice the data decoded)."""
 
 
 def _squeeze_extra(var: xr.DataArray, dim: str, name: str, path: Path) -> xr.DataArray:
