@@ -124,13 +124,14 @@ def _band_inputs(arrays, altitude_m, h1_m, h2_m):
 def _max_over_band(p: np.ndarray, t_h_s: np.ndarray, band_m: np.ndarray, return_altitude: bool):
     """max over the band of P_good (...,  n_band): 0 where t_h is NaN (not reachable), NaN if
     any reachable altitude has NaN P_good (missing data); with the altitude of the maximum."""
-    p = np.where(np.isnan(t_h_s), 0.0, p)
+    if np.isnan(t_h_s).any():
+        p = np.where(np.isnan(t_h_s), 0.0, p)
+    if not return_altitude:  # the maximum, NaN if any (numpy's max propagates NaN)
+        return np.max(p, axis=-1)
     unknown = np.isnan(p).any(axis=-1)
     k = np.argmax(np.where(np.isnan(p), -1.0, p), axis=-1)
     best = np.take_along_axis(p, k[..., None], axis=-1)[..., 0]
     p_hat = np.where(unknown, np.nan, best)
-    if not return_altitude:
-        return p_hat
     reached = np.take_along_axis(np.broadcast_to(t_h_s, p.shape), k[..., None], -1)[..., 0]
     return p_hat, np.where(unknown | np.isnan(reached), np.nan, band_m[k])
 
