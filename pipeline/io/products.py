@@ -126,7 +126,9 @@ def open_trajectories(cfg) -> TrajectoryDB:
             raise DataError(f"{path}: lat/lon: expected dims {dims}, got {ds['lat'].dims}")
         if not set(ds["t_h"].dims) <= set(dims):
             raise DataError(f"{path}: t_h: expected dims within {dims}, got {ds['t_h'].dims}")
-        ds = ds.sortby("day")
+        day = ds["day"].values
+        if not np.all(day[1:] > day[:-1]):  # an index reads the variables point by point
+            ds = ds.sortby("day")
         sources = [str(s) for s in ds["source"].values]
         if ACTUAL not in sources:
             raise DataError(f'{path}: source: no "{ACTUAL}" trajectories (found {sources})')
