@@ -86,3 +86,30 @@ def test_recordings_show_a_no_data_update(tmp_path):
     assert "| fc-30 | 01-13 18:00 | yes | - | 0.600 | **NO-DATA** |" in day
     assert "forecast init x missing" in day
     assert "fc-30: no-data  P_opt=-" in campaign and "(forecast init x missing)" in campaign
+
+
+@pytest.mark.parametrize("order", ["sorted", "reversed"])
+def test_trajectories_come_in_day_order(tmp_path, order):
+    """open_trajectories gives the days in order, each with its own trajectories, whether the
+    file holds them in order (read as they are) or not (sorted)."""
+    from pipeline.io.products import open_trajectories
+
+    cfg = load_config(write_config(tmp_path / "c.toml"))
+    days = np.array(["2005-01-01T06", "2005-01-02T06", "2005-01-03T06"], dtype="datetime64[ns]")
+    lat = 40.0 + np.arange(3)[:, None, None] + np.zeros((3, 2, 4))  # day k at 40 + k deg
+    pick = slice(None) if order == "sorted" else slice(None, None, -1)
+    ds = xr.Dataset(
+        {
+            "lat": (("day", "source", "altitude"), lat[pick]),
+            "lon": (("day", "source", "altitude"), lat[pick] - 30.0),
+            "t_h": ("altitude", np.array([0.0, 100.0, 200.0, 300.0])),
+        },
+        coords={"day": days[pick], "source": ["fc-06", "actual"], "altitude": [0.0, 1, 2, 3]},
+    )
+    cfg.out_dir.mkdir(parents=True, exist_ok=True)
+    ds.to_netcdf(cfg.out_dir / "trajectories.nc")
+    db = open_trajectories(cfg)
+    np.testing.assert_array_equal(db.day, days)
+    np.testing.assert_array_equal(db.lat_deg[:, 0, 0], [40.0, 41.0, 42.0])
+    np.testing.assert_array_equal(db.lon_deg[:, 1, 3], [10.0, 11.0, 12.0])
+    assert db.t_h_s.shape == (3, 2, 4) and db.t_h_s[2, 1, 3] == 300.0
