@@ -48,14 +48,7 @@ NDTR = _scipy_ndtr()
 
 _A4 = types.Array(types.float64, 4, "A", readonly=True)
 _SIGNATURE = (
-    _A4,
-    _A4,
-    _A4,
-    _A4,
-    _A4,
-    _A4,
-    _A4,
-    _A4,
+    *(_A4,) * 8,  # lat, lon, t_h, r_e, mean and std east, mean and std north
     types.Array(types.float64, 2, "C", readonly=True),
     types.Array(types.float64, 4, "C"),
     numba.typeof(NDTR),
