@@ -19,12 +19,12 @@ help: ## list the targets
 	@awk 'BEGIN {FS = ":.*## "} /^[a-zA-Z_-]+:.*## / {printf "  make %-10s %s\n", $$1, $$2}' $(MAKEFILE_LIST)
 
 # uv resolves and installs the wheels in parallel (pip took 55 s), then numba compiles the
-# wind-field kernels once, into its cache beside the module.
+# wind-field and P_good kernels once, into its cache beside the modules.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet uv
 	$(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[test]'
-	$(BIN)/python -c "import pipeline.atmosphere.level_kernels"
+	$(BIN)/python -c "import pipeline.atmosphere.level_kernels, pipeline.stats.p_good_kernel"
 	@mkdir -p $(VENV)/home
 	@touch $(STAMP)
 
