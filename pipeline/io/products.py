@@ -179,15 +179,24 @@ def read_error_stats(
     (``[stats] centre``), those of ``launch_hour`` when the file holds a launch window (dim
     launch_hour_utc); DataError naming the file when a variable, a source or the hour is
     missing, or the altitude grid differs from ``altitude_m``."""
+    return read_error_stats_by_hour(path, sources, [launch_hour], altitude_m, centre)[launch_hour]
+
+
+def read_error_stats_by_hour(
+    path: Path, sources, launch_hours, altitude_m=None, centre: str = BIAS_CORRECTED
+) -> dict:
+    """:func:`read_error_stats` of each of ``launch_hours`` (None: no window), the file
+    opened and its statistics read once: {hour: VelocityErrorStats}."""
     with _open_netcdf(path) as ds:
-        if "launch_hour_utc" in ds.dims:
+        windowed = "launch_hour_utc" in ds.dims
+        if windowed:
             hours = [int(h) for h in ds["launch_hour_utc"].values]
-            if launch_hour not in hours:
-                raise DataError(
-                    f"{path}: launch_hour_utc: no statistics for hour {launch_hour} (has "
-                    f"{hours}); rerun fit-stats"
-                )
-            ds = ds.sel(launch_hour_utc=launch_hour)
+            for launch_hour in launch_hours:
+                if launch_hour not in hours:
+                    raise DataError(
+                        f"{path}: launch_hour_utc: no statistics for hour {launch_hour} (has "
+                        f"{hours}); rerun fit-stats"
+                    )
         missing = [v for v in STAT_NAMES if v not in ds.variables]
         if missing:
             raise DataError(f"{path}: missing variable(s) {', '.join(missing)} (DESIGN 4.4)")
@@ -204,8 +213,13 @@ def read_error_stats(
         if absent:
             raise DataError(f"{path}: source: no statistics for {', '.join(absent)} (has {have})")
         names = list(STAT_NAMES) + (["n"] if "n" in ds.variables else [])
-        sel = ds[names].sel(source=list(sources)).transpose("source", "altitude")
-        return VelocityErrorStats(
+        every = ds[names].sel(source=list(sources)).load()
+        attrs = {**ds.attrs, "path": str(path)}
+    out = {}
+    for launch_hour in launch_hours:
+        sel = every.sel(launch_hour_utc=launch_hour) if windowed else every
+        sel = sel.transpose("source", "altitude")
+        out[launch_hour] = VelocityErrorStats(
             tuple(sources),
             alt,
             mean_east=sel["mean_east"].values.astype(float),
@@ -214,8 +228,9 @@ def read_error_stats(
             std_north=sel["std_north"].values.astype(float),
             n=sel["n"].values if "n" in names else None,
             centre=centre,
-            attrs={**ds.attrs, "path": str(path)},
+            attrs=dict(attrs),
         )
+    return out
 
 
 def read_velocity_errors(path: Path, sources) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

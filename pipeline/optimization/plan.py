@@ -19,12 +19,17 @@ def lead_stats(
 ) -> VelocityErrorStats:
     """The statistics of the sources fc-LL of ``leads_h`` from OUT/error_stats.nc, (L, A),
     under the config's ``[stats] centre`` (those of ``launch_hour`` in a launch window)."""
-    return products.read_error_stats(
+    return lead_stats_by_hour(cfg, leads_h, altitude_m, [launch_hour])[launch_hour]
+
+
+def lead_stats_by_hour(cfg, leads_h: np.ndarray, altitude_m: np.ndarray, launch_hours) -> dict:
+    """:func:`lead_stats` of each of ``launch_hours``, error_stats.nc read once."""
+    return products.read_error_stats_by_hour(
         cfg.out_dir / ERROR_STATS_NAME,
         [lead_source(lead) for lead in leads_h],
+        launch_hours,
         altitude_m,
         centre=cfg.stats.centre,
-        launch_hour=launch_hour,
     )
 
 

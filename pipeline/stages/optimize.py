@@ -34,7 +34,7 @@ from pipeline.io import products
 from pipeline.io.atomic import write_csv_atomic, write_netcdf_atomic
 from pipeline.io.manifest import update_manifest
 from pipeline.optimization.blocks import BlockResult, DaySets, merge_blocks, optimize_day_sets
-from pipeline.optimization.plan import lead_stats, make_plan
+from pipeline.optimization.plan import lead_stats_by_hour, make_plan
 from pipeline.optimization.tables import decision_rows, optimize_dataset
 from pipeline.outputs import (
     BOARD,
@@ -229,9 +229,10 @@ def _hour_jobs(cfg, leads, alt, camp_all, hist_all, old) -> list[_HourJob]:
     thresholds, folds and days."""
     hours = cfg.schedule.window_hours if cfg.schedule.windowed else (None,)
     history = History.read(cfg, [lead_source(x) for x in leads]) if hist_all.size else None
+    stats_of = lead_stats_by_hour(cfg, leads, alt, hours)
     jobs = []
     for hour in hours:
-        stats = lead_stats(cfg, leads, alt, launch_hour=hour)
+        stats = stats_of[hour]
         thresholds = products.read_thresholds(
             cfg.out_dir / THRESHOLDS_NAME, leads, launch_hour=hour
         )

@@ -214,12 +214,9 @@ def run(cfg, rep, day: dt.date | None = None) -> list[Path]:
         dates = [day]
     written = []
     hours = cfg.schedule.window_hours if cfg.schedule.windowed else (None,)
-    hour_stats = {
-        h: products.read_error_stats(
-            out / ERROR_STATS_NAME, lead_sources(decisions), centre=cfg.stats.centre, launch_hour=h
-        )
-        for h in hours
-    }
+    hour_stats = products.read_error_stats_by_hour(
+        out / ERROR_STATS_NAME, lead_sources(decisions), hours, centre=cfg.stats.centre
+    )
     stats = hour_stats[hours[0]]
     with products.open_optimize(out / OPTIMIZE_NAME) as opt:
         for d in rep.progress(dates, label="record"):
